@@ -1,0 +1,313 @@
+"""The ``corrugation`` command line.
+
+Every user error (bad number, missing file, contradictory flags) ends in one line on
+stderr and exit code 2, never a traceback.
+"""
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+import time
+
+from corrugation.model.parameters import TrackParameters
+
+DEFAULTS = TrackParameters()
+
+
+class UserError(Exception):
+    """A problem with what the user asked for, reported in one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UserError(f"{self.prog}: {message}")
+
+
+def _finite(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}")
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, not {text!r}")
+    return value
+
+
+def _progress(label):
+    """Progress on stderr, about every tenth of the work."""
+    started = time.perf_counter()
+
+    def report(done, total):
+        if done == total or done % max(1, total // 10) == 0:
+            print(f"{label}: {done}/{total} runs, {time.perf_counter() - started:.1f} s",
+                  file=sys.stderr, flush=True)
+    return report
+
+
+def _json(obj):
+    def default(value):
+        if hasattr(value, "item"):
+            return value.item()
+        raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+    print(json.dumps(_nan_to_none(obj), default=default, allow_nan=False))
+
+
+def _nan_to_none(obj):
+    """JSON has no inf or NaN (a flat surface's wavelength is infinite): null."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _nan_to_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_nan_to_none(v) for v in obj]
+    return obj
+
+
+def _oscillator_arguments(parser, frequency_default=None):
+    spring = parser.add_mutually_exclusive_group()
+    spring.add_argument("--frequency", type=_finite, metavar="HZ",
+                        default=frequency_default,
+                        help="natural frequency f of eq. 7 [Hz] (Table 2: 2.52)")
+    spring.add_argument("--spring", type=_finite, metavar="N_PER_M",
+                        help=f"spring constant k [N/m] (Table 2: {DEFAULTS.spring_n_per_m:g})")
+    parser.add_argument("--mass", type=_finite, metavar="KG", default=DEFAULTS.mass_kg,
+                        help=f"oscillator mass M [kg] (default {DEFAULTS.mass_kg:g})")
+    parser.add_argument("--damping", type=_finite, metavar="NS_PER_M",
+                        default=DEFAULTS.damping_n_s_per_m,
+                        help=f"damping c [N s/m] (default {DEFAULTS.damping_n_s_per_m:g})")
+
+
+def _parameters(args, **overrides):
+    fields = dict(mass_kg=args.mass, damping_n_s_per_m=args.damping, **overrides)
+    if args.frequency is not None:
+        return TrackParameters.from_frequency(args.frequency, **fields)
+    if args.spring is not None:
+        fields["spring_n_per_m"] = args.spring
+    return TrackParameters(**fields)
+
+
+def _print_summary(title, summary):
+    print(title)
+    rows = [
+        ("wave number (spectral peak)", f"{summary['wave_number']}"),
+        ("wave number (crossings)", f"{summary['wave_number_crossings']}"),
+        ("wavelength", f"{summary['wavelength_m'] * 100:.2f} cm"
+         if math.isfinite(summary["wavelength_m"]) else "-"),
+        ("peak-to-peak", f"{summary['peak_to_peak_m'] * 1e3:.2f} mm"),
+        ("rms, last revolution", f"{summary['rms_m'] * 1e3:.2f} mm"),
+        ("revolutions", f"{summary['revolutions']}"),
+        ("transient", (f"{summary['transient_revolutions']} revolutions"
+                       + (f" ({summary['transient_s']:.0f} s)"
+                          if summary.get("transient_s") is not None else ""))
+         if summary["transient_revolutions"] else "-"),
+        ("pattern drift", f"{summary['drift_direction']} "
+         f"({summary['drift_m_per_revolution'] * 1e3:+.1f} mm per revolution)"),
+    ]
+    if "impacts_per_revolution" in summary:
+        rows.append(("impacts, last revolution", f"{summary['impacts_per_revolution']}"))
+    if "volume_drift_m2" in summary:
+        rows.append(("sand volume drift", f"{summary['volume_drift_m2']:.2e} m^2"))
+    width = max(len(name) for name, _ in rows)
+    for name, value in rows:
+        print(f"  {name:<{width}}  {value}")
+
+
+def cmd_simulate(args):
+    from corrugation.model.track import simulate
+    params = _parameters(args, rpm=args.rpm, duration_s=args.duration, dt_s=args.dt,
+                         seed=args.seed)
+    result = simulate(params)
+    if args.json:
+        _json(result.to_dict())
+        return 0
+    _print_summary(f"Lab track: {params.rpm:g} rpm ({params.track_speed_m_s:.3f} m/s), "
+                   f"f = {params.natural_frequency_hz:.2f} Hz "
+                   f"(k = {params.spring_n_per_m:.3g} N/m, M = {params.mass_kg:g} kg), "
+                   f"{params.duration_s:g} s", result.summary)
+    return 0
+
+
+def _print_reproduction(rep, written):
+    print(f"Paper Fig. 14 study: {len(rep.points)} points x {rep.seeds} seeds")
+    print(f"  {'rpm':>4} {'f [Hz]':>6} {'n':>5} {'paper':>6} {'error':>7} "
+          f"{'impacts':>7}  branch     seeds")
+    for p in rep.points:
+        print(f"  {p['rpm']:>4g} {p['frequency_hz']:>6g} {p['wave_number']:>5g} "
+              f"{p['paper_wave_number']:>6.1f} {p['relative_error']:>+7.1%} "
+              f"{p['impacts_per_revolution']:>7g}  {p['branch']:<10} "
+              f"{' '.join(str(n) for n in p['wave_numbers'])}")
+    print("Fits of n = alpha f^beta (eq. 8)")
+    print(f"  {'rpm':>4} {'alpha':>8} {'beta':>7} {'paper alpha':>12} {'paper beta':>11} "
+          f"{'all-point beta':>15}")
+    for key, fit in rep.fits.items():
+        paper = rep.paper_fits.get(key, {})
+        every = rep.fits_all_points.get(key, {})
+        print(f"  {key:>4} {fit['alpha']:>8.3f} {fit['beta']:>7.3f} "
+              f"{paper.get('alpha', math.nan):>12.4f} {paper.get('beta', math.nan):>11.4f} "
+              f"{every.get('beta', math.nan):>15.3f}")
+    print("Checks against the paper")
+    for c in rep.checks:
+        print(f"  [{'PASS' if c['passed'] else 'FAIL'}] {c['name']}: {c['detail']}")
+    print("Where this differs from the paper")
+    for line in rep.differences:
+        print(f"  {line}")
+    for path in written:
+        print(f"wrote {path}")
+
+
+def cmd_reproduce(args):
+    from corrugation.model.reproduction import (FIG12_FREQUENCIES_HZ,
+                                                FIG13_FREQUENCIES_HZ, reproduce)
+    from corrugation.model.track import simulate
+    if args.seeds < 1:
+        raise UserError(f"--seeds must be >= 1, not {args.seeds}")
+    rep = reproduce(seeds=args.seeds, progress=_progress("reproduce"))
+    written = []
+    if not args.no_figures:
+        from corrugation import plots
+        out = pathlib.Path(args.output_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        runs = {f: simulate(DEFAULTS.replace(frequency_hz=f))
+                for f in sorted(set(FIG12_FREQUENCIES_HZ) | set(FIG13_FREQUENCIES_HZ))}
+        written = [
+            plots.profiles_figure([runs[f] for f in FIG12_FREQUENCIES_HZ],
+                                  out / "fig12_profiles.png"),
+            plots.running_spectra_figure([runs[f] for f in FIG13_FREQUENCIES_HZ],
+                                         out / "fig13_running_spectra.png"),
+            plots.wave_number_figure(rep, out / "fig14_wave_number.png"),
+        ]
+    if args.json:
+        _json(rep.to_dict() | {"figures": [str(p) for p in written]})
+    else:
+        _print_reproduction(rep, written)
+    return 0 if rep.passed else 1
+
+
+def cmd_analyze_profile(args):
+    from corrugation.model import pattern
+    from corrugation.pipeline.ingest.lab_profile import read_lab_profile
+    track_length = args.track_length_m or DEFAULTS.circumference_m
+    if not track_length > 0:
+        raise UserError(f"--track-length-m must be > 0, not {track_length}")
+    speed = args.speed_m_s
+    if args.rpm is not None:
+        if not args.rpm > 0:
+            raise UserError(f"--rpm must be > 0, not {args.rpm:g}")
+        speed = args.rpm * track_length / 60.0
+    if speed is not None and not speed > 0:
+        raise UserError(f"--speed-m-s must be > 0, not {speed:g}")
+    path = pathlib.Path(args.file)
+    if not path.is_file():
+        raise UserError(f"{path}: no such file")
+    record = read_lab_profile(path, kind=args.kind or ("time" if speed else None),
+                              height_unit=args.height_unit)
+    history, summary = pattern.analyze_record(record.kind, record.abscissa,
+                                              record.height_m, track_length, speed)
+    out = {"source": str(path), "kind": record.kind, "track_length_m": track_length,
+           "speed_m_s": speed, **summary}
+    simulation = None
+    if args.compare_simulation:
+        if speed is None:
+            raise UserError("--compare-simulation needs --rpm or --speed-m-s")
+        from corrugation.model.track import simulate
+        rpm = speed * 60.0 / track_length
+        duration = max(summary["revolutions"] * track_length / speed, 60.0 / rpm)
+        simulation = simulate(_parameters(
+            args, rpm=rpm, track_radius_m=track_length / (2 * math.pi),
+            duration_s=duration))
+        out["simulation"] = simulation.to_dict()
+    figure = None
+    if not args.no_figures:
+        from corrugation import plots
+        outdir = pathlib.Path(args.output_dir)
+        outdir.mkdir(parents=True, exist_ok=True)
+        figure = plots.record_figure(history, track_length, path.name,
+                                     outdir / f"{path.stem}_running_spectrum.png",
+                                     simulation)
+        out["figure"] = str(figure)
+    if args.json:
+        _json(out)
+        return 0
+    _print_summary(f"{path}: {record.kind} record, {record.abscissa.size} samples, "
+                   f"track {track_length:.4g} m"
+                   + (f" at {speed:.3f} m/s" if speed else ""), summary)
+    if simulation is not None:
+        p = simulation.parameters
+        _print_summary(f"Simulation with the same settings: {p.rpm:.3g} rpm, "
+                       f"f = {p.natural_frequency_hz:.2f} Hz", simulation.summary)
+    if figure:
+        print(f"wrote {figure}")
+    return 0
+
+
+def build_parser():
+    parser = _Parser(prog="corrugation",
+                     description="Washboard corrugation on snowy and icy roads.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sim = sub.add_parser("simulate", help="run the lab-track spring-mass model once",
+                         description="Run the paper's spring-mass model on the rotating "
+                         "track (eqs. 1-8); defaults from Table 2.")
+    sim.add_argument("--rpm", type=_finite, default=DEFAULTS.rpm,
+                     help=f"track speed [rpm] (default {DEFAULTS.rpm:g})")
+    _oscillator_arguments(sim)
+    sim.add_argument("--duration", type=_finite, metavar="S", default=DEFAULTS.duration_s,
+                     help=f"simulated time [s] (default {DEFAULTS.duration_s:g})")
+    sim.add_argument("--dt", type=_finite, metavar="S", default=DEFAULTS.dt_s,
+                     help=f"time step [s] (default {DEFAULTS.dt_s:g})")
+    sim.add_argument("--seed", type=int, default=0, help="seed of the initial noise")
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    sim.set_defaults(handler=cmd_simulate)
+
+    rep = sub.add_parser("reproduce", help="rerun the paper's Fig. 12-14 study",
+                         description="Rerun the paper's numerical study and compare "
+                         "with its fits; writes Figs. 12-14 into the output directory.")
+    rep.add_argument("--seeds", type=int, default=5,
+                     help="seeds of the initial noise per point (default 5)")
+    rep.add_argument("--output-dir", default="reports", metavar="DIR",
+                     help="where the figures go (default reports)")
+    rep.add_argument("--no-figures", action="store_true", help="skip the figures")
+    rep.add_argument("--json", action="store_true", help="print one JSON object")
+    rep.set_defaults(handler=cmd_reproduce)
+
+    ana = sub.add_parser("analyze-profile", help="wave number and growth of a rig record",
+                         description="Analyse a sand-height record of the rotating "
+                         "track: a time series (time, height) with the track speed, or a "
+                         "spatial profile (distance, height).")
+    ana.add_argument("file", help="CSV or whitespace-separated text")
+    speed = ana.add_mutually_exclusive_group()
+    speed.add_argument("--rpm", type=_finite, help="track speed [rpm]")
+    speed.add_argument("--speed-m-s", type=_finite, metavar="V", help="track speed [m/s]")
+    ana.add_argument("--track-length-m", type=_finite, metavar="L",
+                     help=f"length of one revolution [m] (default "
+                     f"{DEFAULTS.circumference_m:.4f}, the rig's 50 cm diameter)")
+    ana.add_argument("--kind", choices=("time", "distance"),
+                     help="what the first column is, when the header does not say "
+                     "(default: time if a speed is given, else distance)")
+    ana.add_argument("--height-unit", choices=("m", "cm", "mm", "um"),
+                     help="unit of the heights when the header does not say (default m)")
+    ana.add_argument("--compare-simulation", action="store_true",
+                     help="also simulate the same settings and overlay (Fig. 11)")
+    _oscillator_arguments(ana)
+    ana.add_argument("--output-dir", default="reports", metavar="DIR",
+                     help="where the figure goes (default reports)")
+    ana.add_argument("--no-figures", action="store_true", help="skip the figure")
+    ana.add_argument("--json", action="store_true", help="print one JSON object")
+    ana.set_defaults(handler=cmd_analyze_profile)
+    return parser
+
+
+def main(argv=None):
+    """Entry point of the ``corrugation`` console script."""
+    try:
+        args = build_parser().parse_args(argv)
+        return args.handler(args)
+    except (UserError, ValueError, OSError) as exc:
+        print(f"corrugation: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

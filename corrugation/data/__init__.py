@@ -1,0 +1,1 @@
+"""Site configurations and the embedded sample season."""

@@ -1,0 +1,1 @@
+"""Prefect flows: nightly, backfill, serve. Orchestration only."""

@@ -1,0 +1,1 @@
+"""The field-observation side: ingest, QC, store, vision, conditions, risk, reports."""

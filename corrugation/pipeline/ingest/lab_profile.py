@@ -1,0 +1,175 @@
+"""Reader of the rotating-track rig's sand-height records.
+
+The rig's laser sensor samples the sand height at 100 Hz while the track turns, so a
+record is either a time series (time, height) or, once converted, a spatial profile
+(distance along the track, height). Files come as plain CSV or whitespace-separated
+text, with or without a header line; ``#`` starts a comment.
+
+With a header, the columns are found by name: a time column (``time``, ``t``,
+``seconds``...) or a distance column (``distance``, ``position``, ``x``, ``s``...),
+and a height column (``height``, ``z``, ``h``, ``displacement``...). Units written in
+the name (``height_mm``, ``time [ms]``, ``distance (cm)``) are converted to SI.
+Without a header, the first column is the abscissa and the second the height.
+"""
+
+import dataclasses
+import re
+
+import numpy as np
+
+TIME_NAMES = ("time", "t", "seconds", "sec", "elapsed", "timestamp")
+DISTANCE_NAMES = ("distance", "position", "x", "s", "arc", "arc_length", "along")
+HEIGHT_NAMES = ("height", "z", "h", "elevation", "surface", "displacement", "depth",
+                "value")
+LENGTH_UNITS_M = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6}
+TIME_UNITS_S = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "min": 60.0}
+
+
+@dataclasses.dataclass
+class LabProfile:
+    """A sand-height record of the rig, in SI units.
+
+    Attributes
+    ----------
+    kind : {"time", "distance"}
+        What the abscissa is.
+    abscissa : numpy.ndarray
+        Time [s] or distance along the track [m], increasing.
+    height_m : numpy.ndarray
+        Sand height [m].
+    source : str
+        Path read.
+    """
+
+    kind: str
+    abscissa: np.ndarray
+    height_m: np.ndarray
+    source: str
+
+
+def _split(line, delimiter):
+    return line.split(delimiter) if delimiter else line.split()
+
+
+def _is_number(token):
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def _name_and_unit(header):
+    """``'Height (mm)'`` -> ``('height', 'mm')``; unit None when not written."""
+    text = header.strip().strip('"').strip("'").lower()
+    match = re.fullmatch(r"(.*?)\s*[\(\[]\s*([^\)\]]+?)\s*[\)\]]", text)
+    if match:
+        return match.group(1).strip().replace(" ", "_"), match.group(2)
+    text = text.replace(" ", "_")
+    for unit in sorted(set(LENGTH_UNITS_M) | set(TIME_UNITS_S), key=len, reverse=True):
+        if text.endswith("_" + unit):
+            return text[: -len(unit) - 1], unit
+    return text, None
+
+
+def _find(names, wanted):
+    for i, (name, _) in enumerate(names):
+        if name in wanted:
+            return i
+    return None
+
+
+def read_lab_profile(path, kind=None, height_unit=None):
+    """Read a rig record: a time series or a spatial profile of sand height.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        CSV (``,`` ``;`` or tab) or whitespace-separated text.
+    kind : {"time", "distance"}, optional
+        What the first column is when the header does not say (or there is no
+        header); default "distance".
+    height_unit : {"m", "cm", "mm", "um"}, optional
+        Unit of the heights when the header does not say; default m.
+
+    Returns
+    -------
+    LabProfile
+
+    Raises
+    ------
+    ValueError
+        With the file name and line for unreadable content.
+    """
+    path = str(path)
+    try:
+        with open(path, encoding="utf-8-sig") as handle:
+            lines = handle.read().splitlines()
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text file")
+    rows = [(number, line.split("#", 1)[0].strip())
+            for number, line in enumerate(lines, 1)]
+    rows = [(number, line) for number, line in rows if line]
+    if not rows:
+        raise ValueError(f"{path}: no data")
+    first = rows[0][1]
+    delimiter = next((d for d in (",", ";", "\t") if d in first), None)
+    tokens = [t.strip() for t in _split(first, delimiter)]
+    header = None
+    if not all(_is_number(t) for t in tokens if t):
+        header = [_name_and_unit(t) for t in tokens]
+        rows = rows[1:]
+
+    abscissa_col, height_col = 0, 1
+    abscissa_unit = None
+    if header:
+        time_col = _find(header, TIME_NAMES)
+        distance_col = _find(header, DISTANCE_NAMES)
+        found = _find(header, HEIGHT_NAMES)
+        if time_col is not None and (kind in (None, "time") or distance_col is None):
+            abscissa_col, header_kind = time_col, "time"
+        elif distance_col is not None:
+            abscissa_col, header_kind = distance_col, "distance"
+        else:
+            header_kind = None
+        if header_kind and kind and kind != header_kind:
+            raise ValueError(f"{path}: the header names a {header_kind} column, "
+                             f"not {kind}")
+        kind = header_kind or kind
+        if found is not None:
+            height_col = found
+        elif len(header) == 2:
+            height_col = 1 - abscissa_col
+        else:
+            raise ValueError(f"{path}: no height column among "
+                             f"{', '.join(n for n, _ in header)}")
+        abscissa_unit = header[abscissa_col][1]
+        height_unit = header[height_col][1] or height_unit
+    kind = kind or "distance"
+    if kind not in ("time", "distance"):
+        raise ValueError(f"kind must be 'time' or 'distance', not {kind!r}")
+
+    needed = max(abscissa_col, height_col) + 1
+    values = np.empty((len(rows), 2))
+    for i, (number, line) in enumerate(rows):
+        fields = [t.strip() for t in _split(line, delimiter)]
+        if len(fields) < needed:
+            raise ValueError(f"{path} line {number}: expected {needed} columns, "
+                             f"got {len(fields)}: {line!r}")
+        try:
+            values[i] = float(fields[abscissa_col]), float(fields[height_col])
+        except ValueError:
+            raise ValueError(f"{path} line {number}: not a number: {line!r}")
+    if not np.all(np.isfinite(values)):
+        bad = rows[int(np.flatnonzero(~np.isfinite(values).all(axis=1))[0])][0]
+        raise ValueError(f"{path} line {bad}: missing or infinite value")
+
+    units = TIME_UNITS_S if kind == "time" else LENGTH_UNITS_M
+    abscissa_unit = abscissa_unit or ("s" if kind == "time" else "m")
+    height_unit = height_unit or "m"
+    if abscissa_unit not in units:
+        raise ValueError(f"{path}: unknown {kind} unit {abscissa_unit!r}")
+    if height_unit not in LENGTH_UNITS_M:
+        raise ValueError(f"{path}: unknown height unit {height_unit!r}")
+    return LabProfile(kind, values[:, 0] * units[abscissa_unit],
+                      values[:, 1] * LENGTH_UNITS_M[height_unit], path)

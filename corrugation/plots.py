@@ -1,0 +1,165 @@
+"""Figures of the simulator and of rig records, in the style of the paper's Figs. 11-14.
+
+Each function draws one figure and saves it as PNG; none shows a window.
+"""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import TwoSlopeNorm  # noqa: E402
+
+from corrugation.model.powerlaw import wave_number_power_law  # noqa: E402
+
+SPEED_COLOURS = {9.0: "tab:blue", 12.0: "tab:green", 15.0: "tab:red"}
+
+
+def _save(fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _running_spectrum(ax, history_m, track_length_m, title, limit_m=None):
+    limit_mm = (limit_m or np.abs(history_m).max() or 1e-3) * 1e3
+    image = ax.imshow(history_m * 1e3, aspect="auto", origin="lower",
+                      extent=(0.0, track_length_m, 0.5, history_m.shape[0] + 0.5),
+                      cmap="RdYlBu_r",
+                      norm=TwoSlopeNorm(0.0, -limit_mm, limit_mm))
+    ax.set_xlabel("track position [m]")
+    ax.set_ylabel("revolution")
+    ax.set_title(title)
+    return image
+
+
+def profiles_figure(simulations, path):
+    """Fig. 12: the surface after the first and the last revolution, per run.
+
+    Parameters
+    ----------
+    simulations : list of TrackSimulation
+        One panel each.
+    path : str or pathlib.Path
+        PNG to write.
+    """
+    fig, axes = plt.subplots(len(simulations), 1, figsize=(8, 2.2 * len(simulations)),
+                             sharex=True, squeeze=False)
+    for ax, sim in zip(axes[:, 0], simulations):
+        p = sim.parameters
+        t = np.arange(p.cells_per_revolution) * p.dt_s
+        ax.plot(t, sim.history_m[0] * 1e3, lw=0.8, label="first revolution")
+        ax.plot(t, sim.history_m[-1] * 1e3, lw=0.8, label="last revolution")
+        ax.set_ylabel("height [mm]")
+        ax.set_title(f"{p.natural_frequency_hz:.2f} Hz, {p.rpm:g} rpm: "
+                     f"n = {sim.summary['wave_number']}", fontsize=9)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time within the revolution [s]")
+    return _save(fig, path)
+
+
+def running_spectra_figure(simulations, path):
+    """Fig. 13: surface height by track position and revolution, per run.
+
+    Parameters
+    ----------
+    simulations : list of TrackSimulation
+        One panel each.
+    path : str or pathlib.Path
+        PNG to write.
+    """
+    fig, axes = plt.subplots(1, len(simulations), figsize=(3.4 * len(simulations) + 1, 4.2),
+                             squeeze=False, sharey=True, layout="constrained")
+    for ax, sim in zip(axes[0], simulations):
+        p = sim.parameters
+        image = _running_spectrum(
+            ax, sim.history_m, p.circumference_m,
+            f"{p.natural_frequency_hz:.2f} Hz, {p.rpm:g} rpm", p.height_limit_m)
+    for ax in axes[0, 1:]:
+        ax.set_ylabel("")
+    fig.colorbar(image, ax=axes[0].tolist(), label="height [mm]", shrink=0.8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def wave_number_figure(reproduction, path):
+    """Fig. 14: wave number against natural frequency, log-log, with the fits.
+
+    Filled markers: the one-crest branch eq. (8) is fitted on; open markers: the
+    two-crest branch. Solid lines: fits to this run; dashed: the paper's fits.
+
+    Parameters
+    ----------
+    reproduction : Reproduction
+        Output of :func:`corrugation.model.reproduction.reproduce`.
+    path : str or pathlib.Path
+        PNG to write.
+    """
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    f_line = np.geomspace(1.2, 6.0, 50)
+    for key, paper in reproduction.paper_fits.items():
+        rpm = float(key)
+        colour = SPEED_COLOURS.get(rpm, "k")
+        points = [p for p in reproduction.points if p["rpm"] == rpm]
+        for branch, face in (("one-crest", colour), ("two-crest", "none")):
+            chosen = [p for p in points if p["branch"] == branch]
+            if chosen:
+                ns = np.array([p["wave_numbers"] for p in chosen], dtype=float)
+                ax.errorbar([p["frequency_hz"] for p in chosen],
+                            [p["wave_number"] for p in chosen],
+                            yerr=[np.median(ns, 1) - ns.min(1), ns.max(1) - np.median(ns, 1)],
+                            fmt="o", mfc=face, mec=colour, ecolor=colour,
+                            label=f"{key} rpm" + (" (two-crest)" if face == "none" else ""))
+        fit = reproduction.fits.get(key)
+        if fit:
+            ax.plot(f_line, wave_number_power_law(f_line, fit["alpha"], fit["beta"]),
+                    color=colour, lw=1,
+                    label=f"fit: {fit['alpha']:.2f} f^{fit['beta']:.3f}")
+        ax.plot(f_line, wave_number_power_law(f_line, paper["alpha"], paper["beta"]),
+                color=colour, lw=1, ls="--",
+                label=f"paper: {paper['alpha']:.2f} f^{paper['beta']:.3f}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("natural frequency f [Hz]")
+    ax.set_ylabel("wave number n")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(True, which="both", alpha=0.3)
+    return _save(fig, path)
+
+
+def record_figure(history_m, track_length_m, title, path, simulation=None):
+    """Running spectrum of a rig record, beside a simulation's if given (Fig. 11).
+
+    Parameters
+    ----------
+    history_m : numpy.ndarray
+        Measured heights by revolution, shape (revolutions, cells) [m].
+    track_length_m : float
+        Length of one revolution [m].
+    title : str
+        Title of the measured panel.
+    path : str or pathlib.Path
+        PNG to write.
+    simulation : TrackSimulation, optional
+        Simulation with the same settings, drawn beside and overlaid on the
+        final profile.
+    """
+    columns = 3 if simulation is not None else 2
+    fig, axes = plt.subplots(1, columns, figsize=(4.2 * columns, 4.2))
+    _running_spectrum(axes[0], history_m, track_length_m, title)
+    position = np.arange(history_m.shape[1]) * track_length_m / history_m.shape[1]
+    final = axes[-1]
+    final.plot(position, (history_m[-1] - history_m[-1].mean()) * 1e3, lw=0.8,
+               label="measured, last revolution")
+    if simulation is not None:
+        _running_spectrum(axes[1], simulation.history_m, simulation.parameters.circumference_m,
+                          "simulation", simulation.parameters.height_limit_m)
+        final.plot(simulation.position_m, simulation.final_profile_m * 1e3, lw=0.8,
+                   label="simulated, last revolution")
+    final.set_xlabel("track position [m]")
+    final.set_ylabel("height about the mean [mm]")
+    final.legend(fontsize=8)
+    return _save(fig, path)

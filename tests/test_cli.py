@@ -1,0 +1,156 @@
+"""Tests of corrugation.cli: the command-line contract."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from corrugation.cli import main
+from corrugation.model.parameters import TrackParameters
+from corrugation.model.track import simulate
+
+
+def run(capsys, *argv):
+    """Run the CLI in-process; return (exit code, stdout, stderr)."""
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_simulate_json_contract(capsys):
+    """simulate --json prints one object with the documented keys."""
+    code, out, _ = run(capsys, "simulate", "--json", "--duration", "100")
+    assert code == 0
+    result = json.loads(out)
+    keys = {"parameters", "wave_number", "wavelength_m", "peak_to_peak_m", "rms_m",
+            "rms_per_revolution_m", "final_profile_m", "volume_drift_m2", "transient_s"}
+    assert keys <= set(result)
+    assert result["parameters"]["rpm"] == 12.0
+    assert result["parameters"]["natural_frequency_hz"] == pytest.approx(2.52, abs=0.005)
+    assert len(result["final_profile_m"]) == 500
+    assert len(result["rms_per_revolution_m"]) == 20
+
+
+@pytest.mark.parametrize("argv", [
+    ["--frequency", "4.36", "--rpm", "15"],
+    ["--spring", "50", "--mass", "0.2", "--damping", "0.05", "--dt", "0.005", "--seed", "3"],
+])
+def test_simulate_flags_reach_the_model(capsys, argv):
+    """Each flag sets its parameter, and the JSON matches a direct run."""
+    code, out, _ = run(capsys, "simulate", "--json", "--duration", "60", *argv)
+    assert code == 0
+    result = json.loads(out)
+    p = result["parameters"]
+    params = TrackParameters(**{k: p[k] for k in (
+        "mass_kg", "spring_n_per_m", "damping_n_s_per_m", "rpm", "dt_s", "duration_s",
+        "seed")})
+    assert result["wave_number"] == simulate(params).summary["wave_number"]
+    if "--frequency" in argv:
+        assert p["natural_frequency_hz"] == pytest.approx(4.36)
+    else:
+        assert (p["spring_n_per_m"], p["mass_kg"], p["seed"]) == (50.0, 0.2, 3)
+
+
+def test_simulate_text_output(capsys):
+    """Without --json the summary is printed for people."""
+    code, out, _ = run(capsys, "simulate", "--duration", "100")
+    assert code == 0
+    assert "wave number (spectral peak)" in out and "pattern drift" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", "--mass", "-1"], "mass_kg must be > 0"),
+    (["simulate", "--dt", "0"], "dt_s must be > 0"),
+    (["simulate", "--rpm", "0"], "rpm must be > 0"),
+    (["simulate", "--rpm", "nan"], "must be finite"),
+    (["simulate", "--frequency", "2", "--spring", "25"], "not allowed with"),
+    (["simulate", "--frequency", "-3"], "frequency_hz must be > 0"),
+    (["reproduce", "--seeds", "0"], "--seeds must be >= 1"),
+    (["analyze-profile", "missing.csv"], "no such file"),
+    (["analyze-profile", "x.csv", "--rpm", "12", "--speed-m-s", "0.3"], "not allowed with"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_bad_arguments_give_one_line_and_exit_2(capsys, argv, message):
+    """User errors: one line on stderr, exit code 2, no traceback."""
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert message in err
+    assert len(err.strip().splitlines()) == 1
+    assert "Traceback" not in err and out == ""
+
+
+def test_console_script_error_has_no_traceback(tmp_path):
+    """The installed command reports a bad argument in one line, exit 2."""
+    exe = os.path.join(os.path.dirname(sys.executable), "corrugation")
+    done = subprocess.run([exe, "simulate", "--mass", "-1"], capture_output=True,
+                          text=True, cwd=tmp_path)
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [
+        "corrugation: error: mass_kg must be > 0, not -1.0"]
+
+
+def test_reproduce_json_and_figures(capsys, tmp_path):
+    """reproduce --json follows the contract and writes Figs. 12-14."""
+    code, out, err = run(capsys, "reproduce", "--seeds", "1", "--json",
+                         "--output-dir", str(tmp_path))
+    result = json.loads(out)
+    assert code == (0 if result["passed"] else 1)
+    assert {"rpm", "frequency_hz", "wave_number", "paper_wave_number"} <= set(result["points"][0])
+    assert set(result["fits"]) == {"9", "12", "15"}
+    assert set(result["paper_fits"]["15"]) == {"alpha", "beta"}
+    for name in ("fig12_profiles.png", "fig13_running_spectra.png", "fig14_wave_number.png"):
+        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+    assert "reproduce: 32/32 runs" in err  # 27 points x 1 seed + 5 threshold runs
+
+
+def write_time_series(path, sim, header=True):
+    """Write a simulation's history as a 100 Hz laser record, heights in mm."""
+    p = sim.parameters
+    z = np.concatenate([sim.initial_profile_m, sim.history_m.ravel()])
+    t = np.arange(z.size) * p.dt_s
+    with open(path, "w") as handle:
+        if header:
+            handle.write("time_s,height_mm\n")
+        for ti, zi in zip(t, z):
+            handle.write(f"{ti:.2f},{zi * 1e3:.4f}\n")
+
+
+def test_analyze_profile_counts_a_record_as_the_simulator_does(capsys, tmp_path):
+    """A simulated run written as a laser record gives the simulated wave number."""
+    sim = simulate(TrackParameters.from_frequency(3.56, duration_s=150.0))
+    path = tmp_path / "laser.csv"
+    write_time_series(path, sim)
+    code, out, _ = run(capsys, "analyze-profile", str(path), "--rpm", "12", "--json",
+                       "--output-dir", str(tmp_path))
+    assert code == 0
+    result = json.loads(out)
+    assert {"wave_number", "wavelength_m", "rms_m", "revolutions"} <= set(result)
+    assert result["wave_number"] == sim.summary["wave_number"]
+    assert result["revolutions"] == sim.parameters.revolutions
+    assert result["wavelength_m"] == pytest.approx(sim.summary["wavelength_m"], rel=1e-3)
+    assert (tmp_path / "laser_running_spectrum.png").exists()
+
+
+def test_analyze_profile_compare_simulation(capsys, tmp_path):
+    """--compare-simulation adds a run with the same speed, track and length."""
+    sim = simulate(TrackParameters(rpm=9.0, duration_s=120.0))
+    path = tmp_path / "run.txt"
+    write_time_series(path, sim, header=False)
+    code, out, _ = run(capsys, "analyze-profile", str(path), "--speed-m-s",
+                       str(sim.parameters.track_speed_m_s), "--height-unit", "mm",
+                       "--compare-simulation", "--json", "--output-dir", str(tmp_path))
+    assert code == 0
+    result = json.loads(out)
+    assert result["simulation"]["wave_number"] == result["wave_number"]
+    assert result["simulation"]["parameters"]["rpm"] == pytest.approx(9.0, rel=1e-3)
+
+
+def test_analyze_profile_needs_a_speed_for_time(capsys, tmp_path):
+    """A time series without a speed is refused in one line."""
+    path = tmp_path / "t.csv"
+    path.write_text("time,height\n0,0\n1,1\n")
+    code, _, err = run(capsys, "analyze-profile", str(path))
+    assert code == 2 and "track speed" in err
