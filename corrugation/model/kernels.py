@@ -21,7 +21,6 @@ import numpy as np
 
 from corrugation.model import oscillator, surface
 
-DEPOSIT_CODES = {mode: code for code, mode in enumerate(surface.DEPOSIT_MODES)}
 
 
 def _kernel_arguments(params):
@@ -87,62 +86,86 @@ _coefficients = _jit(oscillator.central_difference_coefficients)
 _starting_previous_position = _jit(oscillator.starting_previous_position_m)
 
 
-@_jit
-def _spill(z, cell, step, volume, limit):
+# The spills walk over full cells without a wrap test per cell: the walk is the
+# kernel's inner loop on saturated crests. At most two passes: the mean height is
+# below the limit, so a revolution always has room (see surface.press).
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _spill_ahead(z, cell, volume, limit):
     cells = z.size
-    for _ in range(cells):
-        if cell == cells:
-            cell = 0
-        elif cell < 0:
-            cell = cells - 1
-        room = limit - z[cell]
-        if room >= volume:
-            z[cell] += volume
-            return
-        if room > 0.0:
-            z[cell] += room
-            volume -= room
-        cell += step
+    for _ in range(2):
+        while cell < cells:
+            room = limit - z[cell]
+            if room >= volume:
+                z[cell] += volume
+                return
+            if room > 0.0:
+                z[cell] += room
+                volume -= room
+            cell += 1
+        cell = 0
 
 
-@_jit
-def _track_kernel(z, steps, mass, spring, damping, force_coef, deform_coef,
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _spill_behind(z, cell, volume, limit):
+    for _ in range(2):
+        while cell >= 0:
+            room = limit - z[cell]
+            if room >= volume:
+                z[cell] += volume
+                return
+            if room > 0.0:
+                z[cell] += room
+                volume -= room
+            cell -= 1
+        cell = z.size - 1
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _track_loop(z, steps, mass, spring, damping, force_coef, deform_coef,
                   deform_offset, static_pen, limit, dt, deposit_code):
     cells = z.size
     history = np.empty((steps // cells, cells))
     impacts = np.zeros(steps // cells, dtype=np.int64)
     in_contact = False
     keep, back, gain = _coefficients(mass, spring, damping, dt)
+    compliance = 1.0 / deform_coef
     x = 0.0
     penetration = z[0] - x + static_pen
     force = force_coef * penetration if penetration > 0.0 else 0.0
     x_prev = _starting_previous_position(x, 0.0, force, mass, spring, damping, dt)
     cell = 0
     revolution = 0
+    # Terms that only add an exact zero (a zero static penetration, the force in
+    # free flight) are skipped: that shortens the step-to-step dependency chain
+    # without changing a single bit of the result.
     for _ in range(steps):
-        penetration = z[cell] - x + static_pen
-        force = 0.0
+        penetration = z[cell] - x
+        if static_pen:
+            penetration += static_pen
         if penetration > 0.0:
             if not in_contact:
                 impacts[revolution] += 1
             in_contact = True
             force = force_coef * penetration
-            depth = force / deform_coef + deform_offset
+            depth = force * compliance
+            if deform_offset:
+                depth += deform_offset
             floor = z[cell] + limit
             if depth > floor:
                 depth = floor
             if depth > 0.0:
                 z[cell] -= depth
                 if deposit_code == 0:
-                    _spill(z, cell + 1, 1, depth, limit)
+                    _spill_ahead(z, cell + 1, depth, limit)
                 elif deposit_code == 1:
-                    _spill(z, cell - 1, -1, depth, limit)
+                    _spill_behind(z, cell - 1, depth, limit)
                 else:
-                    _spill(z, cell + 1, 1, 0.5 * depth, limit)
-                    _spill(z, cell - 1, -1, 0.5 * depth, limit)
+                    _spill_ahead(z, cell + 1, 0.5 * depth, limit)
+                    _spill_behind(z, cell - 1, 0.5 * depth, limit)
+            x_next = keep * x + back * x_prev + gain * force
         else:
             in_contact = False
-        x_next = keep * x + back * x_prev + gain * force
+            x_next = keep * x + back * x_prev
         x_prev = x
         x = x_next
         cell += 1
@@ -151,6 +174,33 @@ def _track_kernel(z, steps, mass, spring, damping, force_coef, deform_coef,
             revolution += 1
             cell = 0
     return history, impacts
+
+
+# One compiled loop per deposit mode, each with its mode a constant: a run-time
+# test of the mode inside the contact branch costs a quarter of the speed.
+@_jit
+def _track_kernel_ahead(z, steps, mass, spring, damping, force_coef, deform_coef,
+                        deform_offset, static_pen, limit, dt):
+    return _track_loop(z, steps, mass, spring, damping, force_coef, deform_coef,
+                       deform_offset, static_pen, limit, dt, 0)
+
+
+@_jit
+def _track_kernel_behind(z, steps, mass, spring, damping, force_coef, deform_coef,
+                         deform_offset, static_pen, limit, dt):
+    return _track_loop(z, steps, mass, spring, damping, force_coef, deform_coef,
+                       deform_offset, static_pen, limit, dt, 1)
+
+
+@_jit
+def _track_kernel_split(z, steps, mass, spring, damping, force_coef, deform_coef,
+                        deform_offset, static_pen, limit, dt):
+    return _track_loop(z, steps, mass, spring, damping, force_coef, deform_coef,
+                       deform_offset, static_pen, limit, dt, 2)
+
+
+_TRACK_KERNELS = {"ahead": _track_kernel_ahead, "behind": _track_kernel_behind,
+                  "split": _track_kernel_split}
 
 
 def simulate_track_fast(initial_surface_m, params):
@@ -171,4 +221,4 @@ def simulate_track_fast(initial_surface_m, params):
         Impacts in each revolution, shape (revolutions,).
     """
     z = np.array(initial_surface_m, dtype=np.float64)
-    return _track_kernel(z, *_kernel_arguments(params), DEPOSIT_CODES[params.deposit])
+    return _TRACK_KERNELS[params.deposit](z, *_kernel_arguments(params))

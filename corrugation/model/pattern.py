@@ -92,14 +92,12 @@ def drift_cells_per_revolution(history_m, revolutions=10):
     lags = np.where(lags > cells // 2, lags - cells, lags)
     allowed = np.abs(lags) <= window
     spectra = np.fft.rfft(h - h.mean(axis=1, keepdims=True), axis=1)
-    shifts = []
-    for before, after in zip(spectra[:-1], spectra[1:]):
-        correlation = np.fft.irfft(after * np.conj(before), n=cells)
-        if not np.any(correlation):
-            continue
-        best = np.argmax(np.where(allowed, correlation, -np.inf))
-        shifts.append(lags[best])
-    return float(np.median(shifts)) if shifts else 0.0
+    correlation = np.fft.irfft(spectra[1:] * np.conj(spectra[:-1]), n=cells, axis=1)
+    moving = correlation.any(axis=1)
+    if not moving.any():
+        return 0.0
+    best = np.argmax(np.where(allowed, correlation[moving], -np.inf), axis=1)
+    return float(np.median(lags[best]))
 
 
 def summarize_history(history_m, track_length_m, revolution_period_s,

@@ -100,7 +100,10 @@ def deformation_m(force_n, deformation_coefficient_n_per_m, offset_m=0.0):
     float
         d [m].
     """
-    return force_n / deformation_coefficient_n_per_m + offset_m
+    # Multiplying by the compliance 1/A_S (not dividing by A_S) keeps the division
+    # off the compiled kernel's critical path; both kernels share this arithmetic.
+    depth = force_n * (1.0 / deformation_coefficient_n_per_m)
+    return depth + offset_m if offset_m else depth
 
 
 def _deposit(z, start, step, volume, limit):
