@@ -14,6 +14,9 @@ import time
 from corrugation.model.parameters import TrackParameters
 
 DEFAULTS = TrackParameters()
+#: Depth of the rig's sand bed [m] (paper: "a 5-cm thick roadbed layer"); a record
+#: whose heights span more than twice that is almost surely in the wrong unit.
+RIG_BED_DEPTH_M = 0.05
 
 
 class UserError(Exception):
@@ -33,6 +36,10 @@ def _finite(text):
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be finite, not {text!r}")
     return value
+
+
+def _warn(message):
+    print(f"corrugation: warning: {message}", file=sys.stderr)
 
 
 def _progress(label):
@@ -112,6 +119,8 @@ def _print_summary(title, summary):
     width = max(len(name) for name, _ in rows)
     for name, value in rows:
         print(f"  {name:<{width}}  {value}")
+    if not summary["has_ripples"]:
+        print("  no ripples: the final surface stays within 0.1 mm")
 
 
 def cmd_simulate(args):
@@ -203,8 +212,15 @@ def cmd_analyze_profile(args):
         raise UserError(f"{path}: no such file")
     record = read_lab_profile(path, kind=args.kind or ("time" if speed else None),
                               height_unit=args.height_unit)
+    if not record.header and not args.kind and speed is None:
+        _warn(f"{path} has no header: first column read as distance [m] "
+              f"(a time series needs --rpm or --speed-m-s)")
     history, summary = pattern.analyze_record(record.kind, record.abscissa,
                                               record.height_m, track_length, speed)
+    if summary["peak_to_peak_m"] > 2 * RIG_BED_DEPTH_M:
+        _warn(f"heights span {summary['peak_to_peak_m']:.3g} m, more than the rig's "
+              f"{RIG_BED_DEPTH_M * 100:g} cm sand bed allows: check the height unit "
+              f"(--height-unit, or a unit in the header)")
     out = {"source": str(path), "kind": record.kind, "track_length_m": track_length,
            "speed_m_s": speed, **summary}
     simulation = None

@@ -149,10 +149,12 @@ def record_figure(history_m, track_length_m, title, path, simulation=None):
     """
     columns = 3 if simulation is not None else 2
     fig, axes = plt.subplots(1, columns, figsize=(4.2 * columns, 4.2))
+    # A laser record carries the sensor's offset; show heights about its mean.
+    history_m = history_m - history_m.mean()
     _running_spectrum(axes[0], history_m, track_length_m, title)
     position = np.arange(history_m.shape[1]) * track_length_m / history_m.shape[1]
     final = axes[-1]
-    final.plot(position, (history_m[-1] - history_m[-1].mean()) * 1e3, lw=0.8,
+    final.plot(position, history_m[-1] * 1e3, lw=0.8,
                label="measured, last revolution")
     if simulation is not None:
         _running_spectrum(axes[1], simulation.history_m, simulation.parameters.circumference_m,

@@ -129,7 +129,7 @@ def test_analyze_profile_counts_a_record_as_the_simulator_does(capsys, tmp_path)
     result = json.loads(out)
     assert {"wave_number", "wavelength_m", "rms_m", "revolutions"} <= set(result)
     assert result["wave_number"] == sim.summary["wave_number"]
-    assert result["revolutions"] == sim.parameters.revolutions
+    assert result["revolutions"] == sim.parameters.revolutions + 1  # + the initial one
     assert result["wavelength_m"] == pytest.approx(sim.summary["wavelength_m"], rel=1e-3)
     assert (tmp_path / "laser_running_spectrum.png").exists()
 
@@ -146,6 +146,19 @@ def test_analyze_profile_compare_simulation(capsys, tmp_path):
     result = json.loads(out)
     assert result["simulation"]["wave_number"] == result["wave_number"]
     assert result["simulation"]["parameters"]["rpm"] == pytest.approx(9.0, rel=1e-3)
+
+
+def test_analyze_profile_warns_on_implausible_heights(capsys, tmp_path):
+    """Heights in mm read as metres are flagged on stderr, not silently accepted."""
+    sim = simulate(TrackParameters(duration_s=30.0))
+    path = tmp_path / "mm.txt"
+    write_time_series(path, sim, header=False)
+    code, _, err = run(capsys, "analyze-profile", str(path), "--rpm", "12", "--no-figures")
+    assert code == 0
+    assert "check the height unit" in err
+    code, _, err = run(capsys, "analyze-profile", str(path), "--rpm", "12", "--no-figures",
+                       "--height-unit", "mm")
+    assert "warning" not in err
 
 
 def test_analyze_profile_needs_a_speed_for_time(capsys, tmp_path):

@@ -193,13 +193,16 @@ def revolutions_from_series(distance_m, height_m, track_length_m, cells=None):
     if not track_length_m > 0:
         raise ValueError(f"track length must be > 0, not {track_length_m}")
     start = s[0]
-    count = int(math.floor((s[-1] - start) / track_length_m + 1e-9))
+    # Each sample stands for the stretch up to the next one, so the record covers
+    # one more sample spacing than its first-to-last distance.
+    covered = s[-1] - start + np.median(np.diff(s))
+    count = int(math.floor(covered / track_length_m + 1e-9))
     if count < 1:
         raise ValueError(
-            f"the profile covers {s[-1] - start:.4g} m, less than one revolution "
+            f"the profile covers {covered:.4g} m, less than one revolution "
             f"of {track_length_m:.4g} m")
     if cells is None:
-        cells = max(8, int(round(s.size / ((s[-1] - start) / track_length_m))))
+        cells = max(8, int(round(s.size / (covered / track_length_m))))
     grid = start + np.arange(count * cells) * (track_length_m / cells)
     return np.interp(grid, s, z).reshape(count, cells)
 

@@ -58,7 +58,7 @@ def test_revolutions_from_series_splits_and_resamples():
 
 
 @pytest.mark.parametrize("distance, height, message", [
-    ([0.0, 0.5, 1.0], [0.0, 0.1, 0.0], "less than one revolution"),
+    ([0.0, 0.5, 0.9], [0.0, 0.1, 0.0], "less than one revolution"),
     ([0.0, 2.0, 1.0, 3.0], [0.0, 0.0, 0.0, 0.0], "increase"),
     ([0.0], [0.0], "two"),
 ])

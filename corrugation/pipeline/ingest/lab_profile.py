@@ -39,12 +39,15 @@ class LabProfile:
         Sand height [m].
     source : str
         Path read.
+    header : bool
+        Whether the file named its columns.
     """
 
     kind: str
     abscissa: np.ndarray
     height_m: np.ndarray
     source: str
+    header: bool
 
 
 def _split(line, delimiter):
@@ -172,4 +175,4 @@ def read_lab_profile(path, kind=None, height_unit=None):
     if height_unit not in LENGTH_UNITS_M:
         raise ValueError(f"{path}: unknown height unit {height_unit!r}")
     return LabProfile(kind, values[:, 0] * units[abscissa_unit],
-                      values[:, 1] * LENGTH_UNITS_M[height_unit], path)
+                      values[:, 1] * LENGTH_UNITS_M[height_unit], path, header is not None)
