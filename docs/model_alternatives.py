@@ -35,7 +35,7 @@ def study(overrides):
         runs = sweep_parameters(base.replace(**overrides), rpm=reproduction.SPEEDS_RPM,
                                 frequency_hz=reproduction.FREQUENCIES_HZ)
     summaries = run_sweep(runs)
-    points = [reproduction._point(p.rpm, f, [s]) for p, s, f in zip(
+    points = [reproduction.summarize_point(p.rpm, f, [s]) for p, s, f in zip(
         runs, summaries, list(reproduction.FREQUENCIES_HZ) * len(reproduction.SPEEDS_RPM))]
     return points, summaries
 
@@ -47,7 +47,7 @@ def main():
     for name, overrides in READINGS.items():
         points, summaries = study(overrides)
         errors = np.array([abs(p["relative_error"]) for p in points])
-        fits = reproduction._fits([p for p in points if p["wave_number"] > 0],
+        fits = reproduction.fits_by_speed([p for p in points if p["wave_number"] > 0],
                                   reproduction.SPEEDS_RPM)
         betas = "/".join(f"{fits[k]['beta']:.2f}" if k in fits else "-"
                          for k in ("9", "12", "15"))

@@ -89,7 +89,8 @@ def _speed_key(rpm):
     return f"{rpm:g}"
 
 
-def _point(rpm, frequency_hz, summaries):
+def summarize_point(rpm, frequency_hz, summaries):
+    """One point of the study from the summaries of its seeds (see :class:`Reproduction`)."""
     n = [s["wave_number"] for s in summaries]
     median_n = statistics.median(n)
     paper = PAPER_FITS.get(int(rpm)) if float(rpm).is_integer() else None
@@ -114,7 +115,8 @@ def _point(rpm, frequency_hz, summaries):
     }
 
 
-def _fits(points, speeds):
+def fits_by_speed(points, speeds):
+    """Eq. (8) fitted at each speed over the given points; keys as in ``fits``."""
     fits = {}
     for rpm in speeds:
         on_speed = [p for p in points if p["rpm"] == rpm and p["wave_number"] > 0]
@@ -124,6 +126,11 @@ def _fits(points, speeds):
             fit["points"] = len(on_speed)
             fits[_speed_key(rpm)] = fit
     return fits
+
+
+def _percent(fraction):
+    """Signed whole percent, without a "-0 %" for a tiny negative error."""
+    return f"{(fraction if abs(fraction) >= 0.005 else 0.0):+.0%}"
 
 
 def _describe(point):
@@ -174,7 +181,7 @@ def evaluate_checks(points, fits, threshold, *, tolerance=0.15, share=0.85,
           len(close) >= share * len(compared),
           f"{len(close)}/{len(compared)} points within {tolerance:.0%} "
           f"(need {share:.0%}); worst {_describe(worst)} vs paper "
-          f"{worst['paper_wave_number']:.1f} ({worst['relative_error']:+.0%})")
+          f"{worst['paper_wave_number']:.1f} ({_percent(worst['relative_error'])})")
 
     betas = {k: f["beta"] for k, f in fits.items()}
     check("beta within range at each speed",
@@ -209,11 +216,16 @@ def evaluate_checks(points, fits, threshold, *, tolerance=0.15, share=0.85,
     heights = [p["peak_to_peak_m"] for p in points
                if p["rpm"] == fig12_rpm and p["frequency_hz"] in fig12_frequencies_hz]
     spread = (max(heights) - min(heights)) / max(heights) if heights else float("nan")
+    every_f = []
+    for rpm in speeds:
+        on_speed = [p["peak_to_peak_m"] * 1e3 for p in points if p["rpm"] == rpm]
+        every_f.append(f"{rpm:g} rpm {min(on_speed):.1f}-{max(on_speed):.1f} mm")
     check("final peak-to-peak nearly the same across f",
           heights and spread <= height_spread,
           f"{fig12_rpm:g} rpm, {', '.join(f'{f:g}' for f in fig12_frequencies_hz)} Hz: "
           + ", ".join(f"{h * 1e3:.1f}" for h in heights)
-          + f" mm (spread {spread:.1%}, limit {height_spread:.0%})")
+          + f" mm (spread {spread:.1%}, limit {height_spread:.0%}); over every f: "
+          + ", ".join(every_f))
 
     slopes = {}
     for rpm in speeds:
@@ -257,8 +269,8 @@ def describe_differences(points, fits, fits_all_points, paper_fits):
         lines.append(
             f"{key} rpm: beta {fit['beta']:.3f} against the paper's {paper['beta']:.4f}, "
             f"alpha {fit['alpha']:.2f} against {paper['alpha']:.4f}: n is "
-            f"{low['relative_error']:+.0%} off the paper's fit at {low['frequency_hz']:g} Hz "
-            f"and {high['relative_error']:+.0%} at {high['frequency_hz']:g} Hz.")
+            f"{_percent(low['relative_error'])} off the paper's fit at {low['frequency_hz']:g} Hz "
+            f"and {_percent(high['relative_error'])} at {high['frequency_hz']:g} Hz.")
     for p in points:
         if p["branch"] != "two-crest":
             continue
@@ -308,13 +320,13 @@ def reproduce(seeds=5, frequencies_hz=FREQUENCIES_HZ, speeds_rpm=SPEEDS_RPM,
     points = []
     for i in range(0, len(study), seeds):
         p = study[i]
-        points.append(_point(p.rpm, frequencies_hz[(i // seeds) % len(frequencies_hz)],
+        points.append(summarize_point(p.rpm, frequencies_hz[(i // seeds) % len(frequencies_hz)],
                              study_summaries[i:i + seeds]))
     threshold = [{"rpm": p.rpm, "has_ripples": s["has_ripples"],
                   "wave_number": s["wave_number"], "peak_to_peak_m": s["peak_to_peak_m"]}
                  for p, s in zip(around, around_summaries)]
-    fits = _fits([p for p in points if p["branch"] == "one-crest"], speeds_rpm)
-    fits_all = _fits(points, speeds_rpm)
+    fits = fits_by_speed([p for p in points if p["branch"] == "one-crest"], speeds_rpm)
+    fits_all = fits_by_speed(points, speeds_rpm)
     paper_fits = {_speed_key(rpm): dict(fit) for rpm, fit in PAPER_FITS.items()}
     checks = evaluate_checks(points, fits, threshold)
     differences = describe_differences(points, fits, fits_all, paper_fits)

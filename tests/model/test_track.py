@@ -68,3 +68,27 @@ def test_reference_kernel_selectable():
                           simulate(params).history_m)
     with pytest.raises(ValueError, match="kernel"):
         simulate(params, kernel="gpu")
+
+
+def _random_parameters(count=12, seed=20161):
+    """Parameter sets drawn over the ranges a vehicle study would sweep."""
+    rng = np.random.default_rng(seed)
+    deposits = ("ahead", "behind", "split")
+    return [TrackParameters.from_frequency(
+        float(rng.uniform(0.8, 6.0)), rpm=float(rng.uniform(7.5, 20.0)),
+        mass_kg=float(rng.uniform(0.05, 0.3)),
+        damping_n_s_per_m=float(rng.uniform(0.0, 0.3)),
+        deposit=deposits[int(rng.integers(3))], seed=int(rng.integers(1000)),
+        duration_s=120.0) for _ in range(count)]
+
+
+@pytest.mark.parametrize("params", _random_parameters(), ids=lambda p: (
+    f"{p.natural_frequency_hz:.2f}Hz-{p.rpm:.1f}rpm-{p.deposit}"))
+def test_invariants_hold_for_random_parameters(params):
+    """For any parameters: |z| <= h everywhere, sand conserved, kernels equal."""
+    result = simulate(params)
+    limit = params.height_limit_m
+    assert np.abs(result.history_m).max() <= limit * (1 + 1e-12)
+    assert abs(result.volume_drift_m2) < 1e-12 * limit * params.circumference_m
+    reference = simulate(params, kernel="reference")
+    np.testing.assert_array_equal(result.history_m, reference.history_m)
