@@ -5,8 +5,8 @@ Prints, for this machine, now:
 
 * the fast kernel's time per 720 s run (Table 2 and the sweep's extremes);
 * the reference kernel's time on the same runs, and the ratio;
-* runs per second for the reproduction sweep on one thread and on all cores, and
-  the compute time of the whole ``reproduce`` study;
+* runs per second for a 1,080-run sweep on one thread and on all cores, and the
+  compute time of the whole ``reproduce`` study (140 runs);
 * the first-call latency of a fresh process, with the on-disk kernel cache and
   with an empty one (what the cache saves).
 
@@ -80,13 +80,14 @@ def main():
           f"{verdict(max(fast_times) <= 2e-3)} (<= 2 ms)")
     print(f"  smallest ratio {min(ratios):.0f}x: {verdict(min(ratios) >= 100)} (>= 100x)")
 
-    sweep = sweep_parameters(rpm=SPEEDS_RPM, frequency_hz=FREQUENCIES_HZ, seed=range(5))
+    # Long enough (about a second) for a steady rate on a shared machine.
+    sweep = sweep_parameters(rpm=SPEEDS_RPM, frequency_hz=FREQUENCIES_HZ, seed=range(40))
     run_sweep(sweep[:4])
     cores = os.cpu_count() or 1
-    print(f"Reproduction sweep: {len(sweep)} runs of 720 s, simulated and summarised")
+    print(f"Batch sweep: {len(sweep)} runs of 720 s, simulated and summarised")
     rates = {}
     for workers in sorted({1, cores}):
-        seconds = median_time(lambda: run_sweep(sweep, workers=workers), 5)
+        seconds = median_time(lambda: run_sweep(sweep, workers=workers), 3)
         rates[workers] = len(sweep) / seconds
         print(f"  {workers} thread(s): {seconds:.3f} s, {rates[workers]:.0f} runs/s")
     if cores > 1:

@@ -9,9 +9,60 @@ counted the same way.
 
 import math
 
+import numba
 import numpy as np
 
 from corrugation.model import wavenumber
+
+# The per-revolution loops run compiled and outside the GIL, so that sweeps
+# summarising runs on several threads really use several cores.
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def _rms_rows(h):
+    rows, cells = h.shape
+    out = np.empty(rows)
+    for r in range(rows):
+        mean = 0.0
+        for i in range(cells):
+            mean += h[r, i]
+        mean /= cells
+        total = 0.0
+        for i in range(cells):
+            total += (h[r, i] - mean) ** 2
+        out[r] = math.sqrt(total / cells)
+    return out
+
+
+@_jit
+def _pair_shifts(h, window):
+    """Lag in [-window, window] of peak correlation of each successive pair; a pair
+    where either profile is flat gets no shift (marked by ``window + 1``)."""
+    rows, cells = h.shape
+    shifts = np.empty(rows - 1, dtype=np.int64)
+    for r in range(rows - 1):
+        before = h[r] - h[r].mean()
+        after = h[r + 1] - h[r + 1].mean()
+        if not (np.any(before) and np.any(after)):
+            shifts[r] = window + 1
+            continue
+        best = -np.inf
+        best_lag = 0
+        for lag in range(-window, window + 1):
+            total = 0.0
+            for i in range(cells):
+                j = i - lag
+                if j < 0:
+                    j += cells
+                elif j >= cells:
+                    j -= cells
+                total += after[i] * before[j]
+            if total > best:
+                best = total
+                best_lag = lag
+        shifts[r] = best_lag
+    return shifts
 
 
 def rms_per_revolution_m(history_m):
@@ -27,8 +78,7 @@ def rms_per_revolution_m(history_m):
     numpy.ndarray
         rms [m], one per revolution.
     """
-    h = np.asarray(history_m, dtype=float)
-    return np.sqrt(np.mean((h - h.mean(axis=1, keepdims=True)) ** 2, axis=1))
+    return _rms_rows(np.ascontiguousarray(history_m, dtype=float))
 
 
 def transient_revolutions(rms_m, fraction=0.9, final_revolutions=0.1):
@@ -61,7 +111,7 @@ def transient_revolutions(rms_m, fraction=0.9, final_revolutions=0.1):
     return int(np.flatnonzero(rms >= fraction * final)[0]) + 1
 
 
-def drift_cells_per_revolution(history_m, revolutions=10):
+def drift_cells_per_revolution(history_m, revolutions=10, wave_number=None):
     """Median shift of the pattern between successive revolutions.
 
     The shift of each pair of successive profiles is the lag of the peak of their
@@ -74,6 +124,8 @@ def drift_cells_per_revolution(history_m, revolutions=10):
         Surface heights, shape (revolutions, cells) [m].
     revolutions : int, optional
         Number of final revolution pairs to take the median over.
+    wave_number : int, optional
+        Waves on the last revolution, if already counted.
 
     Returns
     -------
@@ -85,19 +137,12 @@ def drift_cells_per_revolution(history_m, revolutions=10):
     h = h[-(revolutions + 1):]
     if h.shape[0] < 2:
         return 0.0
-    n = wavenumber.spectral_wave_number(h[-1])
+    n = wavenumber.spectral_wave_number(h[-1]) if wave_number is None else wave_number
     cells = h.shape[1]
     window = cells // (2 * n) if n > 0 else cells // 2
-    lags = np.arange(cells)
-    lags = np.where(lags > cells // 2, lags - cells, lags)
-    allowed = np.abs(lags) <= window
-    spectra = np.fft.rfft(h - h.mean(axis=1, keepdims=True), axis=1)
-    correlation = np.fft.irfft(spectra[1:] * np.conj(spectra[:-1]), n=cells, axis=1)
-    moving = correlation.any(axis=1)
-    if not moving.any():
-        return 0.0
-    best = np.argmax(np.where(allowed, correlation[moving], -np.inf), axis=1)
-    return float(np.median(lags[best]))
+    shifts = _pair_shifts(np.ascontiguousarray(h), window)
+    shifts = shifts[shifts <= window]
+    return float(np.median(shifts)) if shifts.size else 0.0
 
 
 def summarize_history(history_m, track_length_m, revolution_period_s,
@@ -133,7 +178,7 @@ def summarize_history(history_m, track_length_m, revolution_period_s,
     peak_to_peak = float(np.ptp(final))
     has_ripples = peak_to_peak >= ripple_height_m
     n = wavenumber.spectral_wave_number(final) if has_ripples else 0
-    drift_m = drift_cells_per_revolution(h) * track_length_m / h.shape[1]
+    drift_m = drift_cells_per_revolution(h, wave_number=n) * track_length_m / h.shape[1]
     transient = transient_revolutions(rms, transient_fraction) if has_ripples else None
     if not has_ripples or drift_m == 0.0:
         direction = "none"

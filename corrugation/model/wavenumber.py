@@ -12,6 +12,7 @@ Two independent counts, so that each checks the other:
   wiggles riding on saturated crests and troughs.
 """
 
+import numba
 import numpy as np
 
 
@@ -76,20 +77,39 @@ def crossing_wave_number(profile_m, hysteresis=0.5, range_percentiles=(5.0, 95.0
     int
         Waves per revolution; 0 for a flat profile.
     """
-    z = np.asarray(profile_m, dtype=float)
-    low_p, high_p = np.percentile(z, range_percentiles)
-    half_range = 0.5 * (high_p - low_p)
+    z = np.ascontiguousarray(profile_m, dtype=float)
+    low_p, high_p = (float(v) for v in range_percentiles)
+    return int(_schmitt_count(z, hysteresis, low_p, high_p))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _schmitt_count(z, hysteresis, low_percentile, high_percentile):
+    # Compiled and outside the GIL: many small NumPy calls here made threaded
+    # sweeps slower than serial ones.
+    bottom = np.percentile(z, low_percentile)
+    top = np.percentile(z, high_percentile)
+    half_range = 0.5 * (top - bottom)
     if half_range <= 0.0:
         return 0
-    mid = 0.5 * (high_p + low_p)
+    mid = 0.5 * (top + bottom)
     high = mid + hysteresis * half_range
     low = mid - hysteresis * half_range
-    # 1 above the band, -1 below it, 0 inside: inside keeps the previous state.
-    state = np.where(z > high, 1, np.where(z < low, -1, 0))
-    settled = np.flatnonzero(state)
-    if settled.size == 0:
+    # Start from a settled state (above or below the dead band) and go round once:
+    # the profile is periodic.
+    start = -1
+    for i in range(z.size):
+        if z[i] > high or z[i] < low:
+            start = i
+            break
+    if start < 0:
         return 0
-    state = np.roll(state, -settled[0])
-    settled_states = state[state != 0]
-    previous = np.roll(settled_states, 1)
-    return int(np.count_nonzero((settled_states == 1) & (previous == -1)))
+    above = z[start] > high
+    count = 0
+    for k in range(1, z.size + 1):
+        v = z[(start + k) % z.size]
+        if above and v < low:
+            above = False
+        elif not above and v > high:
+            above = True
+            count += 1
+    return count
