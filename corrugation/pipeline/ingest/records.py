@@ -1,0 +1,91 @@
+"""What every reader returns: canonical rows, rejected rows, notes.
+
+Readers parse one source format and nothing more: they do not open the database and
+do not run QC (``pipeline.qc`` does, on the canonical rows). Each reader is a function
+``read_<format>(path, *, timezone) -> ReadResult``; ``timezone`` is the site's IANA
+zone, used for local timestamps a file writes without an offset.
+
+Canonical frames (one row per observation, columns in this order; numbers are float64
+with NaN for missing, never 0 for missing):
+
+``weather_hourly``
+    station (str), observed_at (datetime64[ns, UTC]: end of the hour, or the instant
+    of observation), air_temp_c, snow_depth_cm, snowfall_cm (snow that fell in the
+    hour ending at observed_at), qc_flags (list of str), line (int, 1-based line of the
+    source file).
+``weather_daily``
+    station, local_date (datetime64[ns], midnight of the local date), air_temp_mean_c,
+    air_temp_min_c, air_temp_max_c, snow_depth_cm (deepest of the day),
+    snowfall_cm (the day's total), qc_flags, line.
+``traffic_hourly``
+    station, hour_start (datetime64[ns, UTC]), vehicles (float, count in the hour
+    starting at hour_start), qc_flags, line.
+``photos``
+    camera_id (str or None), captured_at (datetime64[ns, UTC]), path (absolute str),
+    sha256 (hex str), bytes (int), status ("ok"), time_source ("exif" or
+    "filename"), qc_flags, line (None).
+
+``station`` is the source's own station name or id ("旭川", "USW00014922", "" when a
+file names none); ingest maps it to a site. ``qc_flags`` carries what the source
+itself says about a value (for example JMA's quality "insufficient data"); the flag
+vocabulary is in docs/SCHEMA.md.
+"""
+
+import dataclasses
+
+import pandas as pd
+
+COLUMNS = {
+    "weather_hourly": ["station", "observed_at", "air_temp_c", "snow_depth_cm",
+                       "snowfall_cm", "qc_flags", "line"],
+    "weather_daily": ["station", "local_date", "air_temp_mean_c", "air_temp_min_c",
+                      "air_temp_max_c", "snow_depth_cm", "snowfall_cm", "qc_flags",
+                      "line"],
+    "traffic_hourly": ["station", "hour_start", "vehicles", "qc_flags", "line"],
+    "photos": ["camera_id", "captured_at", "path", "sha256", "bytes", "status",
+               "time_source", "qc_flags", "line"],
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Rejection:
+    """One input row (or file, ``line`` None) that could not be used, and why."""
+
+    line: int | None
+    reason: str
+
+
+@dataclasses.dataclass
+class ReadResult:
+    """A parsed source file.
+
+    Attributes
+    ----------
+    kind : str
+        A key of :data:`COLUMNS`.
+    frame : pandas.DataFrame
+        Canonical rows with exactly the columns of ``COLUMNS[kind]``.
+    rejected : list of Rejection
+        Rows that could not be parsed, with their line and a reason.
+    notes : list of str
+        What the reader did that a user should know (a conversion, a derived value,
+        an element it skipped).
+    format : str
+        Name of the format read, as ``--format`` takes it.
+    """
+
+    kind: str
+    frame: pd.DataFrame
+    rejected: list
+    notes: list
+    format: str
+
+    def __post_init__(self):
+        expected = COLUMNS[self.kind]
+        if list(self.frame.columns) != expected:
+            raise ValueError(f"{self.format} reader gave columns {list(self.frame.columns)}, "
+                             f"expected {expected}")
+
+
+class FormatError(ValueError):
+    """The file is not in the format asked for, or cannot be read at all."""
