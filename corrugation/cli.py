@@ -258,6 +258,121 @@ def cmd_analyze_profile(args):
     return 0
 
 
+def _home_arguments(parser):
+    parser.add_argument("--home", metavar="DIR",
+                        help="data home (default $CORRUGATION_HOME, else "
+                        "~/.local/share/corrugation)")
+    parser.add_argument("--db", metavar="PATH",
+                        help="history database (default $CORRUGATION_DB, else "
+                        "HOME/history.duckdb)")
+
+
+def _paths(args):
+    from corrugation.pipeline import paths
+    return paths.data_home(args.home), paths.database_path(args.db, args.home)
+
+
+def _print_ingest(report):
+    sites = ", ".join(report.site_ids) or "-"
+    again = " (already ingested: content unchanged)" if report.repeated else ""
+    print(f"{report.source_path}: {report.format} {report.kind} -> {sites}: "
+          f"{report.accepted} accepted, {report.flagged} flagged, "
+          f"{report.rejected} rejected{again}")
+    for note in report.notes:
+        print(f"  note: {note}")
+    for line, reason in report.rejections[:5]:
+        print(f"  rejected {'line ' + str(line) if line is not None else 'file'}: {reason}")
+    if len(report.rejections) > 5:
+        print(f"  ... {len(report.rejections) - 5} more in rejected_inputs "
+              f"(ingest_run_id '{report.ingest_run_id}')")
+
+
+def cmd_ingest(args):
+    from corrugation.pipeline import sites as site_configs
+    from corrugation.pipeline.ingest.load import ingest_path
+    home, db = _paths(args)
+    site = site_configs.get_site(home, args.site)
+    every_site = site_configs.list_sites(home)
+    if args.format:
+        from corrugation.pipeline.ingest.formats import find_format
+        find_format(args.kind, args.format)
+    if args.camera and args.kind != "photos":
+        raise UserError("--camera applies to photos only")
+    if args.camera and site.cameras and args.camera not in site.cameras:
+        raise UserError(f"site {site.id} has no camera {args.camera!r} "
+                        f"(cameras: {', '.join(site.cameras)})")
+    reports = []
+    for path in args.paths:
+        report = ingest_path(db, args.kind, path, site, every_site,
+                             format_name=args.format, camera_id=args.camera)
+        reports.append(report)
+        if report.error:
+            print(f"corrugation: error: {report.error}", file=sys.stderr)
+        elif not args.json:
+            _print_ingest(report)
+    if args.json:
+        _json({"database": str(db), "inputs": [r.to_dict() for r in reports],
+               "accepted": sum(r.accepted for r in reports),
+               "flagged": sum(r.flagged for r in reports),
+               "rejected": sum(r.rejected for r in reports)})
+    return 1 if any(r.error for r in reports) else 0
+
+
+def cmd_query(args):
+    from corrugation.pipeline import store
+    _, db = _paths(args)
+    columns, rows = store.query(db, args.sql)
+    if args.format == "json":
+        _json([dict(zip(columns, _plain(row))) for row in rows])
+    elif args.format == "csv":
+        import csv
+        writer = csv.writer(sys.stdout)
+        writer.writerow(columns)
+        writer.writerows(_plain(row) for row in rows)
+    else:
+        _print_table(columns, rows)
+    return 0
+
+
+def _plain(row):
+    """Values JSON and CSV can carry: instants and dates as ISO 8601 text."""
+    return [v.isoformat() if hasattr(v, "isoformat") else v for v in row]
+
+
+def _print_table(columns, rows, limit=200):
+    text = [[("" if v is None else str(v)) for v in _plain(row)] for row in rows[:limit]]
+    widths = [max([len(c)] + [len(r[i]) for r in text]) for i, c in enumerate(columns)]
+    print("  ".join(c.ljust(w) for c, w in zip(columns, widths)))
+    print("  ".join("-" * w for w in widths))
+    for r in text:
+        print("  ".join(v.ljust(w) for v, w in zip(r, widths)))
+    more = f" (first {limit} shown; use --format csv for all)" if len(rows) > limit else ""
+    print(f"({len(rows)} row{'s' if len(rows) != 1 else ''}{more})")
+
+
+def cmd_sites(args):
+    from corrugation.pipeline import sites as site_configs
+    home, _ = _paths(args)
+    if args.action == "add":
+        if not args.site or not args.timezone:
+            raise UserError("sites add needs SITE and --timezone TZ")
+        site = site_configs.add_site(home, args.site, args.timezone, args.name)
+        print(f"created site {site.id} ({site.timezone}) in {site.path}")
+        return 0
+    if args.site or args.timezone or args.name:
+        raise UserError("to create a site: corrugation sites add SITE --timezone TZ")
+    listed = site_configs.list_sites(home)
+    if args.json:
+        _json([{"id": s.id, "name": s.name, "timezone": s.timezone,
+                "stations": list(s.station_names), "cameras": list(s.cameras),
+                "thresholds": s.thresholds, "path": s.path} for s in listed.values()])
+        return 0
+    for s in listed.values():
+        cameras = ", ".join(s.cameras) or "no cameras"
+        print(f"{s.id:<20} {s.timezone:<18} {s.name} ({cameras}; {s.path})")
+    return 0
+
+
 def build_parser():
     parser = _Parser(prog="corrugation",
                      description="Washboard corrugation on snowy and icy roads.")
@@ -312,6 +427,42 @@ def build_parser():
     ana.add_argument("--no-figures", action="store_true", help="skip the figure")
     ana.add_argument("--json", action="store_true", help="print one JSON object")
     ana.set_defaults(handler=cmd_analyze_profile)
+
+    ing = sub.add_parser("ingest", help="load weather, traffic or photos into the history",
+                         description="Load input files into the DuckDB history; the "
+                         "format is detected unless --format is given. Prints accepted / "
+                         "flagged / rejected counts per input.")
+    ing.add_argument("kind", choices=("weather", "traffic", "photos"))
+    ing.add_argument("paths", nargs="+", metavar="PATH",
+                     help="input files (for photos: directories of frames)")
+    ing.add_argument("--site", required=True, help="site id (see corrugation sites)")
+    ing.add_argument("--camera", help="camera id, for photos")
+    ing.add_argument("--format", help="force a format: jma-obsdl, jma-etrn, sukayu, "
+                     "ghcn-long, ghcn-dly, canonical (weather); uci-hourly, passages, "
+                     "canonical (traffic); frames (photos)")
+    ing.add_argument("--json", action="store_true", help="print one JSON object")
+    _home_arguments(ing)
+    ing.set_defaults(handler=cmd_ingest)
+
+    qry = sub.add_parser("query", help="run read-only SQL on the history",
+                         description="Run read-only SQL on the history: the views "
+                         "weather_hourly, weather_daily, traffic_hourly, photos, "
+                         "ingest_runs, rejected_inputs (docs/SCHEMA.md).")
+    qry.add_argument("sql", help="SQL text, e.g. \"SELECT * FROM weather_daily LIMIT 5\"")
+    qry.add_argument("--format", choices=("table", "csv", "json"), default="table")
+    _home_arguments(qry)
+    qry.set_defaults(handler=cmd_query)
+
+    sit = sub.add_parser("sites", help="list sites, or add one",
+                         description="List the site configurations, or create one with "
+                         "default thresholds: corrugation sites add SITE --timezone TZ.")
+    sit.add_argument("action", nargs="?", choices=("list", "add"), default="list")
+    sit.add_argument("site", nargs="?", help="id of the site to add")
+    sit.add_argument("--timezone", metavar="TZ", help="IANA time zone, e.g. Asia/Tokyo")
+    sit.add_argument("--name", metavar="TEXT", help="human name of the site")
+    sit.add_argument("--json", action="store_true", help="print JSON")
+    _home_arguments(sit)
+    sit.set_defaults(handler=cmd_sites)
     return parser
 
 
@@ -323,6 +474,7 @@ def main(argv=None):
     except (UserError, ValueError, OSError) as exc:
         print(f"corrugation: error: {exc}", file=sys.stderr)
         return 2
+
 
 
 if __name__ == "__main__":

@@ -167,3 +167,91 @@ def test_analyze_profile_needs_a_speed_for_time(capsys, tmp_path):
     path.write_text("time,height\n0,0\n1,1\n")
     code, _, err = run(capsys, "analyze-profile", str(path))
     assert code == 2 and "track speed" in err
+
+
+@pytest.fixture
+def home(tmp_path, monkeypatch):
+    """A fresh data home in the environment, as a user's shell would set it."""
+    monkeypatch.setenv("CORRUGATION_HOME", str(tmp_path / "home"))
+    monkeypatch.delenv("CORRUGATION_DB", raising=False)
+    return tmp_path / "home"
+
+
+def weather_csv(path):
+    """A small canonical weather file with one bad row."""
+    path.write_text("observed_at,air_temp_c,snow_depth_cm\n2016-01-19T12:00+09:00,-1,61\n"
+                    "2016-01-19T13:00+09:00,oops,60\n")
+    return path
+
+
+def test_ingest_query_round_trip(capsys, home, tmp_path):
+    """ingest prints the counts; query reads them back in each format."""
+    path = weather_csv(tmp_path / "w.csv")
+    code, out, _ = run(capsys, "ingest", "weather", str(path), "--site", "sapporo-tollgate",
+                       "--format", "canonical")
+    assert code == 0 and "1 accepted, 0 flagged, 1 rejected" in out
+    assert "rejected line 3" in out
+    assert (home / "history.duckdb").is_file()
+    code, out, _ = run(capsys, "query", "SELECT site_id, air_temp_c FROM weather_hourly",
+                       "--format", "json")
+    assert json.loads(out) == [{"site_id": "sapporo-tollgate", "air_temp_c": -1.0}]
+    code, out, _ = run(capsys, "query", "SELECT line, reason FROM rejected_inputs",
+                       "--format", "csv")
+    assert out.splitlines()[0] == "line,reason" and out.splitlines()[1].startswith("3,")
+    code, out, _ = run(capsys, "query", "SELECT observed_at FROM weather_hourly")
+    assert "2016-01-19T03:00:00+00:00" in out and "(1 row)" in out
+
+
+def test_ingest_json_and_db_flag(capsys, home, tmp_path):
+    """--json gives per-input counts; --db puts the history elsewhere."""
+    path = weather_csv(tmp_path / "w.csv")
+    db = tmp_path / "elsewhere.duckdb"
+    code, out, _ = run(capsys, "ingest", "weather", str(path), "--site", "sapporo-tollgate",
+                       "--format", "canonical", "--json", "--db", str(db))
+    result = json.loads(out)
+    assert (result["accepted"], result["flagged"], result["rejected"]) == (1, 0, 1)
+    assert result["inputs"][0]["rejections"][0]["line"] == 3
+    assert db.is_file() and not (home / "history.duckdb").exists()
+
+
+def test_ingest_bad_file_keeps_going_and_fails(capsys, home, tmp_path):
+    """A missing file is a one-line error and exit 1; the other file still loads."""
+    good = weather_csv(tmp_path / "w.csv")
+    code, out, err = run(capsys, "ingest", "weather", str(tmp_path / "missing.csv"),
+                         str(good), "--site", "sapporo-tollgate", "--format", "canonical")
+    assert code == 1
+    assert err.strip().splitlines() == [
+        f"corrugation: error: {tmp_path / 'missing.csv'}: no such file or directory"]
+    assert "1 accepted" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["ingest", "weather", "x.csv", "--site", "atlantis"], "unknown site 'atlantis'"),
+    (["ingest", "weather", "x.csv", "--site", "sapporo-tollgate", "--format", "xls"],
+     "unknown weather format 'xls'"),
+    (["query", "DELETE FROM ingest_runs"], "refused DELETE"),
+    (["sites", "add", "x", "--timezone", "Nowhere/Land"], "unknown time zone"),
+])
+def test_history_commands_user_errors(capsys, home, tmp_path, argv, message):
+    """Bad sites, formats, writes and zones: one line, exit 2."""
+    weather_csv(tmp_path / "x.csv")
+    code, out, err = run(capsys, *[str(tmp_path / a) if a == "x.csv" else a for a in argv])
+    if argv[0] == "query":
+        run(capsys, "ingest", "weather", str(tmp_path / "x.csv"), "--site",
+            "sapporo-tollgate", "--format", "canonical")
+        code, out, err = run(capsys, *argv)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+
+
+def test_sites_add_then_ingest(capsys, home, tmp_path):
+    """A user adds a site and can ingest into it at once."""
+    code, out, _ = run(capsys, "sites", "add", "my-road", "--timezone", "Europe/Oslo",
+                       "--name", "My road")
+    assert code == 0 and "created site my-road" in out
+    code, out, _ = run(capsys, "sites")
+    assert "my-road" in out and "sapporo-tollgate" in out
+    code, out, _ = run(capsys, "ingest", "weather", str(weather_csv(tmp_path / "w.csv")),
+                       "--site", "my-road", "--format", "canonical")
+    assert code == 0 and "-> my-road" in out
+    code, out, _ = run(capsys, "sites", "--json")
+    assert {s["id"] for s in json.loads(out)} == {"my-road", "sapporo-tollgate"}

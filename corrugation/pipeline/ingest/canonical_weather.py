@@ -1,0 +1,199 @@
+"""The project's canonical weather CSV, and any other CSV through a column mapping.
+
+Hourly records::
+
+    # comment lines start with '#'
+    observed_at,air_temp_c,snow_depth_cm,snowfall_cm,station
+    2016-01-19T12:00:00+09:00,-1.2,61,0.5,Sapporo
+    2016-01-19T13:00:00+09:00,-0.8,,0.0,Sapporo
+
+Daily records have ``local_date`` (``2016-01-19``) instead of ``observed_at`` and any
+of ``air_temp_mean_c``, ``air_temp_min_c``, ``air_temp_max_c``, ``snow_depth_cm``
+(deepest of the day), ``snowfall_cm`` (the day's total).
+
+- ``observed_at`` is the end of the hour (or the instant) of the observation, on the
+  whole hour, in ISO 8601: with an offset or ``Z`` it is taken as written; without
+  one it is the site's local time (its IANA zone, with daylight saving).
+- Every element column is optional; an empty cell is missing (never 0).
+- ``station`` is optional (the source's station name, used to route multi-station
+  files to sites).
+
+For a CSV in another layout, a site config maps canonical names to its columns and
+gives units that differ from the canonical ones::
+
+    [columns.weather]
+    observed_at = "Time (UTC)"
+    air_temp_c = "Temp"
+    [units.weather]
+    air_temp_c = "degF"       # degC, K, degF
+    snow_depth_cm = "mm"      # cm, mm, m, in
+"""
+
+import csv
+
+import numpy as np
+import pandas as pd
+
+from corrugation.pipeline.ingest.records import COLUMNS, FormatError, ReadResult, Rejection
+
+HOURLY_ELEMENTS = ("air_temp_c", "snow_depth_cm", "snowfall_cm")
+DAILY_ELEMENTS = ("air_temp_mean_c", "air_temp_min_c", "air_temp_max_c",
+                  "snow_depth_cm", "snowfall_cm")
+
+#: Conversions to canonical units: value_canonical = value * scale + offset.
+TEMPERATURE_UNITS = {"degC": (1.0, 0.0), "K": (1.0, -273.15),
+                     "degF": (5.0 / 9.0, -32.0 * 5.0 / 9.0)}
+LENGTH_UNITS_CM = {"cm": (1.0, 0.0), "mm": (0.1, 0.0), "m": (100.0, 0.0),
+                   "in": (2.54, 0.0)}
+
+
+def _unit_factors(element, unit):
+    table = TEMPERATURE_UNITS if element.startswith("air_temp") else LENGTH_UNITS_CM
+    if unit not in table:
+        raise FormatError(f"unknown unit {unit!r} for {element} "
+                          f"(use one of {', '.join(table)})")
+    return table[unit]
+
+
+def _header(path):
+    with open(path, encoding="utf-8-sig", newline="") as handle:
+        for number, line in enumerate(handle, 1):
+            if line.strip() and not line.lstrip().startswith("#"):
+                return number, next(csv.reader([line]))
+    raise FormatError(f"{path}: no header line")
+
+
+def sniff_canonical_weather(path, columns=None):
+    """True when the file's header names the canonical (or mapped) time column."""
+    try:
+        _, header = _header(path)
+    except (FormatError, UnicodeDecodeError, OSError):
+        return False
+    names = {h.strip() for h in header}
+    columns = columns or {}
+    return bool({columns.get("observed_at", "observed_at"),
+                 columns.get("local_date", "local_date")} & names)
+
+
+def read_canonical_weather(path, *, timezone, columns=None, units=None):
+    """Read a canonical weather CSV (hourly or daily).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file.
+    timezone : str
+        The site's IANA zone, for timestamps written without an offset.
+    columns : dict, optional
+        Canonical name -> column name in the file (a site's ``[columns.weather]``).
+    units : dict, optional
+        Canonical name -> unit in the file (a site's ``[units.weather]``).
+
+    Returns
+    -------
+    ReadResult
+        Kind "weather_hourly" or "weather_daily".
+    """
+    columns = dict(columns or {})
+    units = dict(units or {})
+    header_line, header = _header(path)
+    header = [h.strip() for h in header]
+    names = {canonical: columns.get(canonical, canonical)
+             for canonical in ("observed_at", "local_date", "station")
+             + HOURLY_ELEMENTS + DAILY_ELEMENTS}
+    if names["observed_at"] in header:
+        kind, time_name, elements = "weather_hourly", "observed_at", HOURLY_ELEMENTS
+    elif names["local_date"] in header:
+        kind, time_name, elements = "weather_daily", "local_date", DAILY_ELEMENTS
+    else:
+        raise FormatError(f"{path}: no {names['observed_at']!r} or {names['local_date']!r} "
+                          f"column (header: {', '.join(header)})")
+    present = [e for e in elements if names[e] in header]
+    if not present:
+        raise FormatError(f"{path}: none of the elements {', '.join(elements)} "
+                          f"(header: {', '.join(header)})")
+    raw = pd.read_csv(path, dtype=str, keep_default_na=False, comment="#",
+                      skip_blank_lines=True, encoding="utf-8-sig")
+    raw.columns = [c.strip() for c in raw.columns]
+    # pandas counts neither comment nor blank lines: recover each row's file line.
+    with open(path, encoding="utf-8-sig") as handle:
+        data_lines = [n for n, line in enumerate(handle, 1)
+                      if n > header_line and line.strip()
+                      and not line.lstrip().startswith("#")]
+    lines = np.array(data_lines[:len(raw)])
+
+    rejected = []
+    bad = np.zeros(len(raw), dtype=bool)
+    stamps = raw[names[time_name]].str.strip()
+    if kind == "weather_hourly":
+        times, dst = _to_utc(stamps, timezone)
+        for i in np.flatnonzero(dst):
+            rejected.append(Rejection(int(lines[i]), f"local time {stamps.iloc[i]!r} is "
+                                      f"ambiguous or does not exist in {timezone} "
+                                      f"(daylight saving): write it with an offset"))
+        bad |= dst
+        whole_hour = (times.dt.minute == 0) & (times.dt.second == 0)
+        off_hour = (~whole_hour & times.notna()).to_numpy()
+        for i in np.flatnonzero(off_hour):
+            rejected.append(Rejection(int(lines[i]), f"{stamps.iloc[i]!r} is not on the "
+                                      f"whole hour (hourly records only)"))
+        bad |= off_hour
+    else:
+        times = pd.to_datetime(stamps, errors="coerce", format="%Y-%m-%d")
+    for i in np.flatnonzero(times.isna().to_numpy() & ~bad):
+        rejected.append(Rejection(int(lines[i]), f"unreadable {time_name} "
+                                  f"{stamps.iloc[i]!r}"))
+    bad |= times.isna().to_numpy()
+
+    out = {"station": raw[names["station"]].str.strip() if names["station"] in raw
+           else pd.Series([""] * len(raw))}
+    out[time_name] = times
+    notes = []
+    for element in elements:
+        if element not in present:
+            out[element] = np.full(len(raw), np.nan)
+            continue
+        text = raw[names[element]].str.strip()
+        values = pd.to_numeric(text.replace("", np.nan), errors="coerce")
+        unreadable = (values.isna() & (text != "")).to_numpy() & ~bad
+        for i in np.flatnonzero(unreadable):
+            rejected.append(Rejection(int(lines[i]), f"{names[element]}: not a number "
+                                      f"{text.iloc[i]!r}"))
+        bad |= unreadable
+        unit = units.get(element)
+        if unit:
+            scale, offset = _unit_factors(element, unit)
+            values = values * scale + offset
+            notes.append(f"{element} converted from {unit}")
+        out[element] = values.to_numpy(dtype=float)
+    if columns:
+        notes.append("columns mapped by the site config: "
+                     + ", ".join(f"{k} <- {v!r}" for k, v in columns.items()))
+    frame = pd.DataFrame(out)
+    frame["qc_flags"] = [[] for _ in range(len(frame))]
+    frame["line"] = lines
+    frame = frame[~bad][COLUMNS[kind]].reset_index(drop=True)
+    rejected.sort(key=lambda r: r.line)
+    return ReadResult(kind, frame, rejected, notes, "canonical")
+
+
+def _to_utc(stamps, timezone):
+    """ISO stamps to UTC: with an offset as written, without one in ``timezone``.
+
+    Returns the instants (NaT where unreadable) and a mask of local times that
+    daylight saving makes ambiguous or nonexistent.
+    """
+    has_offset = stamps.str.contains(r"(?:Z|[+-]\d\d:?\d\d)$", regex=True)
+    result = pd.Series(pd.NaT, index=stamps.index, dtype="datetime64[ns, UTC]")
+    if has_offset.any():
+        result[has_offset] = pd.to_datetime(stamps[has_offset], errors="coerce",
+                                            utc=True, format="ISO8601")
+    local = ~has_offset
+    dst = np.zeros(len(stamps), dtype=bool)
+    if local.any():
+        naive = pd.to_datetime(stamps[local], errors="coerce", format="ISO8601")
+        localised = naive.dt.tz_localize(timezone, ambiguous="NaT",
+                                         nonexistent="NaT").dt.tz_convert("UTC")
+        result[local] = localised
+        dst[np.flatnonzero(local.to_numpy())] = (naive.notna() & localised.isna()).to_numpy()
+    return result, dst

@@ -1,0 +1,255 @@
+"""Ingest one input into the history: detect, read, route, QC, load, record.
+
+Every input row ends up accepted, accepted with QC flags, or rejected with a reason
+stored in ``rejected_inputs``; an input that cannot be read at all is recorded as
+one rejection of the whole file. Each input loads in one transaction, so a failure
+leaves nothing half-written, and the inputs of one command are independent.
+"""
+
+import dataclasses
+import hashlib
+import pathlib
+
+import pandas as pd
+
+from corrugation.pipeline import qc, store
+from corrugation.pipeline.ingest import formats
+from corrugation.pipeline.ingest.records import FormatError
+
+#: Natural key (besides site and source) and compared values, per kind.
+KEYS = {
+    "weather_hourly": (["station", "observed_at"], ["air_temp_c", "snow_depth_cm",
+                                                    "snowfall_cm"]),
+    "weather_daily": (["station", "local_date"], ["air_temp_mean_c", "air_temp_min_c",
+                                                  "air_temp_max_c", "snow_depth_cm",
+                                                  "snowfall_cm"]),
+    "traffic_hourly": (["station", "hour_start"], ["vehicles"]),
+}
+TIME_COLUMN = {"weather_hourly": "observed_at", "weather_daily": "local_date",
+               "traffic_hourly": "hour_start", "photos": "captured_at"}
+
+
+@dataclasses.dataclass
+class IngestReport:
+    """What one input did to the history (the CLI prints it)."""
+
+    source_path: str
+    kind: str
+    format: str = ""
+    site_ids: tuple = ()
+    accepted: int = 0
+    flagged: int = 0
+    rejected: int = 0
+    notes: list = dataclasses.field(default_factory=list)
+    rejections: list = dataclasses.field(default_factory=list)
+    error: str = ""
+    repeated: bool = False
+    ingest_run_id: str = ""
+
+    def to_dict(self):
+        """JSON-ready, with at most the first 20 rejections."""
+        out = dataclasses.asdict(self)
+        out["site_ids"] = list(self.site_ids)
+        out["rejections"] = [{"line": line, "reason": reason}
+                             for line, reason in self.rejections[:20]]
+        return out
+
+
+def content_sha256(path):
+    """SHA-256 of a file's bytes, or of a directory tree's files and names."""
+    path = pathlib.Path(path)
+    digest = hashlib.sha256()
+    if path.is_dir():
+        for child in sorted(p for p in path.rglob("*") if p.is_file()):
+            digest.update(str(child.relative_to(path)).encode() + b"\0")
+            digest.update(_file_digest(child).encode())
+        return digest.hexdigest()
+    return _file_digest(path)
+
+
+def _file_digest(path):
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def run_id(kind, format_name, site_id, camera_id, sha256):
+    """Deterministic id of an ingest: the same input loaded the same way twice is
+    the same run, so a repeat leaves the database content unchanged."""
+    key = "|".join([kind, format_name, site_id, camera_id or "", sha256])
+    return hashlib.sha256(key.encode()).hexdigest()[:16]
+
+
+def local_dates(instants, timezone):
+    """Local date of the hour ending at each instant (JMA's day: 01:00-24:00, so an
+    observation at 00:00 belongs to the day before)."""
+    shifted = instants - pd.Timedelta(microseconds=1)
+    return shifted.dt.tz_convert(timezone).dt.tz_localize(None).dt.normalize()
+
+
+def _route(frame, site, sites, rejections):
+    """Site of each row: the asked site for a one-station file, else by station name."""
+    stations = [s for s in frame["station"].unique()]
+    if len(stations) <= 1:
+        return pd.Series(site.id, index=frame.index)
+    by_name = {}
+    for other in sites.values():
+        for name in other.station_names:
+            by_name.setdefault(name, other.id)
+    routed = frame["station"].map(by_name)
+    for i in routed[routed.isna()].index:
+        rejections.append((int(frame.at[i, "line"]),
+                           f"station {frame.at[i, 'station']!r} is in no site's "
+                           f"[station] names (add it to a site config to load it)"))
+    return routed
+
+
+def _quality_control(kind, frame, now):
+    notes = []
+    rejections = []
+    if kind in KEYS:
+        key, values = KEYS[kind]
+        frame, rejections = qc.deduplicate(frame, key, values)
+    if kind in ("weather_hourly", "weather_daily"):
+        frame, notes = qc.check_temperature_units(frame)
+    if kind in qc.RANGES:
+        frame = qc.check_range(frame, qc.RANGES[kind])
+    if kind in ("weather_hourly", "traffic_hourly"):
+        frame = qc.check_step(frame, TIME_COLUMN[kind])
+        frame = qc.check_persistence(frame, TIME_COLUMN[kind])
+    if kind != "photos":
+        frame = qc.check_order(frame, TIME_COLUMN[kind])
+    frame = qc.check_future(frame, TIME_COLUMN[kind], now)
+    return frame, rejections, notes
+
+
+def _read(path, kind, format_name, site, camera_id):
+    if format_name:
+        fmt = formats.find_format(kind, format_name)
+    else:
+        fmt = formats.detect_format(kind, path)
+        if fmt is None:
+            names = ", ".join(f.name for f in formats.formats_for(kind))
+            raise FormatError(f"not a {kind} format this program reads "
+                              f"(tried {names}; give --format to force one)")
+    kwargs = {"timezone": site.timezone}
+    if fmt.kind == "photos":
+        kwargs["camera_id"] = camera_id
+    elif fmt.name == "canonical" and site.columns.get(kind):
+        kwargs["columns"] = site.columns[kind]
+        kwargs["units"] = site.units.get(kind)
+    return fmt, fmt.read(path, **kwargs)
+
+
+def ingest_path(db_path, kind, path, site, sites, *, format_name=None, camera_id=None,
+                now=None):
+    """Ingest one file (or, for photos, one directory tree).
+
+    Parameters
+    ----------
+    db_path : pathlib.Path
+        The history database.
+    kind : {"weather", "traffic", "photos"}
+        What the input holds.
+    path : str or pathlib.Path
+        The input.
+    site : Site
+        The site asked for.
+    sites : dict of str to Site
+        All sites, to route multi-station files.
+    format_name : str, optional
+        Skip detection.
+    camera_id : str, optional
+        Camera of a photo directory.
+    now : pandas.Timestamp, optional
+        The present (UTC) for the future-timestamp check.
+
+    Returns
+    -------
+    IngestReport
+    """
+    path = pathlib.Path(path)
+    report = IngestReport(str(path.resolve()), kind)
+    now = now or pd.Timestamp.now(tz="UTC")
+    started = pd.Timestamp.now(tz="UTC")
+    if kind == "photos" and not camera_id:
+        camera_id = site.cameras[0] if len(site.cameras) == 1 else None
+        if camera_id is None:
+            report.error = (f"{path}: give --camera (site {site.id} has cameras: "
+                            f"{', '.join(site.cameras) or 'none'})")
+            return report
+    try:
+        if not path.exists():
+            raise FormatError("no such file or directory")
+        sha = content_sha256(path)
+        fmt, result = _read(path, kind, format_name, site, camera_id)
+    except (FormatError, ValueError, OSError, UnicodeError) as exc:
+        message = str(exc)
+        report.error = message if message.startswith(str(path)) else f"{path}: {message}"
+        _record_unreadable(db_path, kind, path, site, camera_id, report)
+        return report
+    report.format = fmt.name
+    report.notes = list(result.notes)
+    rejections = [(r.line, r.reason) for r in result.rejected]
+    frame = result.frame.copy()
+    if result.kind == "photos":
+        frame["station"] = ""
+    routed = _route(frame, site, sites, rejections)
+    frame = frame[routed.notna()].copy()
+    frame["site_id"] = routed[routed.notna()]
+    frame, duplicates, qc_notes = _quality_control(result.kind, frame.reset_index(drop=True),
+                                                   now)
+    rejections += duplicates
+    report.notes += qc_notes
+    station = frame["station"].fillna("")
+    frame["source"] = fmt.provider + station.where(station == "", ":" + station)
+    if result.kind == "weather_hourly":
+        dates = pd.Series(pd.NaT, index=frame.index, dtype="datetime64[ns]")
+        for site_id, rows in frame.groupby("site_id").groups.items():
+            zone = (sites.get(site_id) or site).timezone
+            dates.loc[rows] = local_dates(frame.loc[rows, "observed_at"], zone)
+        frame["local_date"] = dates
+    if "local_date" in frame:
+        frame["local_date"] = frame["local_date"].dt.date
+    if result.kind == "photos":
+        frame["camera_id"] = camera_id
+    identifier = run_id(result.kind, fmt.name, site.id, camera_id, sha)
+    frame["ingest_run_id"] = identifier
+    rejections.sort(key=lambda r: (r[0] is None, r[0] or 0))
+    flagged = int(frame["qc_flags"].map(len).gt(0).sum())
+    report.kind = result.kind
+    report.site_ids = tuple(sorted(frame["site_id"].unique()))
+    report.accepted = len(frame) - flagged
+    report.flagged = flagged
+    report.rejected = len(rejections)
+    report.rejections = rejections
+    report.ingest_run_id = identifier
+    run = {"ingest_run_id": identifier, "started_at": started.to_pydatetime(),
+           "kind": result.kind, "source_path": report.source_path, "format": fmt.name,
+           "site_id": site.id, "source_sha256": sha, "accepted": report.accepted,
+           "flagged": flagged, "rejected": report.rejected}
+    with store.writer(db_path) as con:
+        report.repeated = store.run_exists(con, identifier)
+        store.load(con, result.kind, frame, run, rejections)
+    return report
+
+
+def _record_unreadable(db_path, kind, path, site, camera_id, report):
+    """Store a file that could not be read as one rejection, so it is not lost."""
+    try:
+        sha = content_sha256(path) if path.exists() else "missing"
+    except OSError:
+        sha = "unreadable"
+    identifier = run_id(kind, "unreadable", site.id, camera_id, sha + report.error)
+    report.rejected = 1
+    report.ingest_run_id = identifier
+    run = {"ingest_run_id": identifier, "started_at": pd.Timestamp.now(tz="UTC").to_pydatetime(),
+           "kind": kind, "source_path": report.source_path, "format": "unreadable",
+           "site_id": site.id, "source_sha256": sha, "accepted": 0, "flagged": 0,
+           "rejected": 1}
+    with store.writer(db_path) as con:
+        report.repeated = store.run_exists(con, identifier)
+        with store.transaction(con):
+            store.record_run(con, run, [(None, report.error)])

@@ -1,0 +1,281 @@
+"""Quality control of canonical rows, in the style of the road-weather QC suites.
+
+Checks after MADIS and Clarus (the US road-weather QC systems) and METRo: sensor
+range, step (a jump between successive hours), persistence (a stuck sensor),
+duplicates with conflicting values, out-of-order and future timestamps, and unit
+sanity (temperatures that only make sense in kelvin or °F). A check never drops a
+value: it appends a flag to the row's ``qc_flags``. A flag naming an element
+(``"range:air_temp_c"``) marks that value; a flag without one (``"duplicate_conflict"``)
+marks the whole row. Later steps ignore flagged values by default and say so.
+
+Only exact duplicates and conflicting duplicates of a natural key are taken out of
+the rows, and each one becomes a rejection with its line and a reason.
+
+Every limit is a keyword argument; the defaults are listed in :data:`RANGES`,
+:data:`STEPS` and :data:`PERSISTENCE_HOURS` with their reasons.
+"""
+
+import numpy as np
+import pandas as pd
+
+#: Plausible ranges (inclusive) per kind and element, in canonical units. Air temperature: the Clarus
+#: sensor-range test's -60..+60 degC envelope, narrowed at the top to 50 degC (no road
+#: site measures more); snow depth: 0..1,000 cm (the Japanese record is 1,182 cm on
+#: Mt Ibuki, none of our sites comes close); hourly snowfall 0..50 cm; daily 0..300 cm;
+#: traffic 0..10,000 vehicles/h (above any single road's capacity).
+RANGES = {
+    "weather_hourly": {"air_temp_c": (-60.0, 50.0), "snow_depth_cm": (0.0, 1000.0),
+                       "snowfall_cm": (0.0, 50.0)},
+    "weather_daily": {"air_temp_mean_c": (-60.0, 50.0), "air_temp_min_c": (-60.0, 50.0),
+                      "air_temp_max_c": (-60.0, 50.0), "snow_depth_cm": (0.0, 1000.0),
+                      "snowfall_cm": (0.0, 300.0)},
+    "traffic_hourly": {"vehicles": (0.0, 10000.0)},
+}
+
+#: Largest plausible change between two successive hours. Air temperature 10 degC/h
+#: (MADIS's temporal-consistency limit is about 19 degC/h over land; a road site
+#: sheltered by snow seldom moves half that); snow depth 30 cm/h (an extreme
+#: snowfall rate; melting or drifting is slower).
+STEPS = {"air_temp_c": 10.0, "snow_depth_cm": 30.0}
+
+#: Hours of an unchanged value after which a sensor is taken as stuck. Only for
+#: elements that normally vary: air temperature (12 h) and non-zero traffic counts
+#: (6 h). Snow depth legitimately stays constant for days.
+PERSISTENCE_HOURS = {"air_temp_c": 12, "vehicles": 6}
+
+#: A temperature column whose median exceeds this is in kelvin [degC]: no air
+#: temperature on Earth is 150 degC, and 150 K is -123 degC.
+KELVIN_MEDIAN_C = 150.0
+#: A temperature column whose median exceeds this is likely in degF [degC]: no
+#: site's median air temperature reaches 40 degC.
+FAHRENHEIT_MEDIAN_C = 40.0
+#: With snow on the ground (median depth > 0) a median above this is degF [degC]:
+#: snow does not lie through a median of +10 degC, while 20-35 degF is a usual
+#: snowy-day range.
+FAHRENHEIT_WITH_SNOW_MEDIAN_C = 10.0
+
+
+def _add_flag(flags, mask, flag):
+    """Append ``flag`` to the flag lists of the rows where ``mask`` is true."""
+    for i in np.flatnonzero(np.asarray(mask, dtype=bool)):
+        flags[i] = flags[i] + [flag]
+
+
+def deduplicate(frame, key, values):
+    """Collapse repeated natural keys: exact repeats and conflicting ones.
+
+    The first row of a key (in file order) is kept. A later row with the same
+    values is rejected as a duplicate; a later row with other values is rejected
+    as a conflict and the kept row is flagged ``duplicate_conflict``.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Canonical rows with ``line`` and ``qc_flags``.
+    key : list of str
+        Columns of the natural key.
+    values : list of str
+        Columns compared between repeats.
+
+    Returns
+    -------
+    kept : pandas.DataFrame
+        One row per key, in the input order.
+    rejections : list of tuple
+        ``(line, reason)`` for each row taken out.
+    """
+    if frame.empty:
+        return frame, []
+    frame = frame.reset_index(drop=True)
+    repeated = frame.duplicated(key, keep="first")
+    if not repeated.any():
+        return frame, []
+    first = frame.groupby(key, sort=False, dropna=False).ngroup()
+    first_index = frame.index.to_series().groupby(first).transform("min")
+    rejections = []
+    conflicting = set()
+    compare = frame[values].to_numpy(dtype=float)
+    for i in np.flatnonzero(repeated.to_numpy()):
+        j = first_index.iloc[i]
+        same = np.array_equal(compare[i], compare[j], equal_nan=True)
+        line, kept_line = frame.at[i, "line"], frame.at[j, "line"]
+        if same:
+            rejections.append((line, f"duplicate of line {kept_line}"))
+        else:
+            conflicting.add(j)
+            detail = ", ".join(f"{c} {compare[i][k]:g} vs {compare[j][k]:g}"
+                               for k, c in enumerate(values)
+                               if not (compare[i][k] == compare[j][k]
+                                       or (np.isnan(compare[i][k]) and np.isnan(compare[j][k]))))
+            rejections.append((line, f"conflicts with line {kept_line} ({detail}); "
+                                     f"line {kept_line} kept and flagged"))
+    kept = frame[~repeated.to_numpy()].copy()
+    flags = kept["qc_flags"].tolist()
+    _add_flag(flags, kept.index.isin(list(conflicting)), "duplicate_conflict")
+    kept["qc_flags"] = flags
+    return kept.reset_index(drop=True), rejections
+
+
+def check_range(frame, ranges):
+    """Flag values outside their plausible range (``range:<element>``).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Canonical rows; only columns named in ``ranges`` are checked.
+    ranges : dict
+        Element to ``(low, high)`` in the element's unit, e.g. ``RANGES[kind]``.
+    """
+    flags = frame["qc_flags"].tolist()
+    for column, (low, high) in ranges.items():
+        if column in frame:
+            v = frame[column].to_numpy(dtype=float)
+            _add_flag(flags, (v < low) | (v > high), f"range:{column}")
+    frame["qc_flags"] = flags
+    return frame
+
+
+def check_step(frame, time_column, steps=None, group="station"):
+    """Flag jumps between successive hours (``step:<element>`` on the later hour).
+
+    A spike (a jump away and straight back) flags only the spiked hour: the hour
+    after it, back within the limit of the hour before, is not flagged.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Hourly canonical rows.
+    time_column : str
+        The instant column.
+    steps : dict, optional
+        Element to largest change per hour; default :data:`STEPS`.
+    group : str, optional
+        Column whose values are separate series.
+    """
+    steps = STEPS if steps is None else steps
+    flags = frame["qc_flags"].tolist()
+    ordered = frame.sort_values([group, time_column], kind="stable")
+    hour = pd.Timedelta(hours=1)
+    consecutive = ((ordered[time_column].diff() == hour)
+                   & (ordered[group] == ordered[group].shift())).to_numpy()
+    two_hours = ((ordered[time_column].diff(2) == 2 * hour)
+                 & (ordered[group] == ordered[group].shift(2))).to_numpy()
+    for column, limit in steps.items():
+        if column in frame:
+            v = ordered[column]
+            jumped = consecutive & (v.diff().abs().to_numpy() > limit)
+            returned = (np.roll(jumped, 1) & two_hours
+                        & (v.diff(2).abs().to_numpy() <= limit))
+            returned[0] = False
+            hit = np.zeros(len(frame), dtype=bool)
+            hit[frame.index.get_indexer(ordered.index[jumped & ~returned])] = True
+            _add_flag(flags, hit, f"step:{column}")
+    frame["qc_flags"] = flags
+    return frame
+
+
+def check_persistence(frame, time_column, hours=None, group="station"):
+    """Flag runs of an unchanged value over too many hours (``persistence:<element>``).
+
+    Zero traffic is not "stuck" (roads are empty at night), so a run of zeros is
+    not flagged for ``vehicles``.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Hourly canonical rows.
+    time_column : str
+        The instant column.
+    hours : dict, optional
+        Element to the run length [h] that counts as stuck; default
+        :data:`PERSISTENCE_HOURS`.
+    group : str, optional
+        Column whose values are separate series.
+    """
+    hours = PERSISTENCE_HOURS if hours is None else hours
+    flags = frame["qc_flags"].tolist()
+    ordered = frame.sort_values([group, time_column], kind="stable")
+    for column, limit in hours.items():
+        if column not in frame:
+            continue
+        v = ordered[column].to_numpy(dtype=float)
+        t = ordered[time_column]
+        same_series = (ordered[group] == ordered[group].shift()).to_numpy()
+        next_hour = (t.diff() == pd.Timedelta(hours=1)).to_numpy()
+        unchanged = same_series & next_hour & (v == np.roll(v, 1))
+        unchanged[0] = False
+        run_id = np.cumsum(~unchanged)
+        run_length = pd.Series(run_id).map(pd.Series(run_id).value_counts()).to_numpy()
+        stuck = (run_length >= limit) & ~np.isnan(v)
+        if column == "vehicles":
+            stuck &= v != 0
+        hit = np.zeros(len(frame), dtype=bool)
+        hit[frame.index.get_indexer(ordered.index[stuck])] = True
+        _add_flag(flags, hit, f"persistence:{column}")
+    frame["qc_flags"] = flags
+    return frame
+
+
+def check_order(frame, time_column, group="station"):
+    """Flag rows whose instant is not after the previous row's of the same series
+    in file order (``out_of_order``)."""
+    flags = frame["qc_flags"].tolist()
+    by_line = frame.sort_values("line", kind="stable")
+    earlier = by_line.groupby(group, sort=False)[time_column].cummax().shift()
+    same = by_line[group] == by_line[group].shift()
+    bad = (same & (by_line[time_column] < earlier)).to_numpy()
+    hit = np.zeros(len(frame), dtype=bool)
+    hit[frame.index.get_indexer(by_line.index[bad])] = True
+    _add_flag(flags, hit, "out_of_order")
+    frame["qc_flags"] = flags
+    return frame
+
+
+def check_future(frame, time_column, now):
+    """Flag instants after ``now`` (``future``): a clock set wrong, or a forecast
+    loaded as an observation.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Canonical rows.
+    time_column : str
+        An instant (UTC) or local-date column.
+    now : pandas.Timestamp
+        The present, UTC.
+    """
+    flags = frame["qc_flags"].tolist()
+    times = frame[time_column]
+    limit = now if times.dt.tz is not None else now.tz_convert(None).normalize()
+    _add_flag(flags, (times > limit).to_numpy(), "future")
+    frame["qc_flags"] = flags
+    return frame
+
+
+def check_temperature_units(frame, columns=("air_temp_c", "air_temp_mean_c",
+                                            "air_temp_min_c", "air_temp_max_c")):
+    """Flag temperature columns that only make sense in kelvin or °F.
+
+    Returns
+    -------
+    list of str
+        A note per suspicious column, for the user.
+    """
+    notes = []
+    flags = frame["qc_flags"].tolist()
+    for column in columns:
+        if column not in frame or frame[column].isna().all():
+            continue
+        median = float(frame[column].median())
+        snow = "snow_depth_cm" in frame and frame["snow_depth_cm"].median() > 0
+        if median > KELVIN_MEDIAN_C:
+            unit = "kelvin"
+        elif median > FAHRENHEIT_MEDIAN_C or (snow and median > FAHRENHEIT_WITH_SNOW_MEDIAN_C):
+            unit = "fahrenheit"
+        else:
+            continue
+        _add_flag(flags, frame[column].notna().to_numpy(), f"unit_{unit}:{column}")
+        notes.append(f"{column} has a median of {median:.1f}: the values look like "
+                     f"{unit}, not degC; flagged, not converted")
+    frame["qc_flags"] = flags
+    return frame, notes

@@ -1,0 +1,379 @@
+"""The DuckDB history: schema, migrations, idempotent loads, read-only queries.
+
+One DuckDB file holds everything (``paths.database_path``). Writers open a
+connection for one operation, load inside one transaction and close at once, so the
+file lock is held briefly; readers open ``read_only=True``. Observations live in
+``*_obs`` tables keyed by their natural key (site, source, instant or date, or a
+content hash); users' SQL goes to the stable views (``weather_hourly``,
+``weather_daily``, ``traffic_hourly``, ``photos``) and to the run log
+(``ingest_runs``, ``rejected_inputs``). docs/SCHEMA.md documents every table and
+view.
+"""
+
+import contextlib
+import pathlib
+
+import duckdb
+import pandas as pd
+
+#: Ordered migrations: (version, description, SQL). Never edit a released one;
+#: append a new version instead.
+MIGRATIONS = [
+    (1, "observation tables, run log and the users' views", """
+CREATE TABLE ingest_runs (
+    ingest_run_id VARCHAR PRIMARY KEY,
+    started_at TIMESTAMPTZ NOT NULL,
+    kind VARCHAR NOT NULL,
+    source_path VARCHAR NOT NULL,
+    format VARCHAR NOT NULL,
+    site_id VARCHAR,
+    source_sha256 VARCHAR NOT NULL,
+    accepted INTEGER NOT NULL,
+    flagged INTEGER NOT NULL,
+    rejected INTEGER NOT NULL
+);
+CREATE TABLE rejected_inputs (
+    ingest_run_id VARCHAR NOT NULL,
+    source_path VARCHAR NOT NULL,
+    line INTEGER,
+    reason VARCHAR NOT NULL
+);
+CREATE TABLE weather_hourly_obs (
+    site_id VARCHAR NOT NULL,
+    source VARCHAR NOT NULL,
+    observed_at TIMESTAMPTZ NOT NULL,
+    local_date DATE NOT NULL,
+    air_temp_c DOUBLE,
+    snow_depth_cm DOUBLE,
+    snowfall_cm DOUBLE,
+    qc_flags VARCHAR[] NOT NULL,
+    ingest_run_id VARCHAR NOT NULL,
+    PRIMARY KEY (site_id, source, observed_at)
+);
+CREATE TABLE weather_daily_obs (
+    site_id VARCHAR NOT NULL,
+    source VARCHAR NOT NULL,
+    local_date DATE NOT NULL,
+    air_temp_mean_c DOUBLE,
+    air_temp_min_c DOUBLE,
+    air_temp_max_c DOUBLE,
+    snow_depth_cm DOUBLE,
+    snowfall_cm DOUBLE,
+    qc_flags VARCHAR[] NOT NULL,
+    ingest_run_id VARCHAR NOT NULL,
+    PRIMARY KEY (site_id, source, local_date)
+);
+CREATE TABLE traffic_hourly_obs (
+    site_id VARCHAR NOT NULL,
+    source VARCHAR NOT NULL,
+    hour_start TIMESTAMPTZ NOT NULL,
+    vehicles DOUBLE,
+    qc_flags VARCHAR[] NOT NULL,
+    ingest_run_id VARCHAR NOT NULL,
+    PRIMARY KEY (site_id, source, hour_start)
+);
+CREATE TABLE photo_frames (
+    site_id VARCHAR NOT NULL,
+    camera_id VARCHAR NOT NULL,
+    sha256 VARCHAR NOT NULL,
+    captured_at TIMESTAMPTZ NOT NULL,
+    path VARCHAR NOT NULL,
+    bytes BIGINT NOT NULL,
+    time_source VARCHAR NOT NULL,
+    status VARCHAR NOT NULL,
+    qc_flags VARCHAR[] NOT NULL,
+    ingest_run_id VARCHAR NOT NULL,
+    PRIMARY KEY (site_id, camera_id, sha256)
+);
+-- A value is flagged for an element when a flag names that element ("range:air_temp_c")
+-- or names no element at all ("duplicate_conflict" applies to the whole row).
+CREATE MACRO qc_flagged(flags, element) AS
+    len(list_filter(flags, lambda f: NOT contains(f, ':') OR ends_with(f, ':' || element))) > 0;
+CREATE VIEW weather_hourly AS
+SELECT site_id, observed_at, local_date, air_temp_c, snow_depth_cm, snowfall_cm,
+       source, qc_flags
+FROM (SELECT *, row_number() OVER (PARTITION BY site_id, observed_at
+                                   ORDER BY len(qc_flags), source) AS pick
+      FROM weather_hourly_obs)
+WHERE pick = 1;
+CREATE VIEW weather_daily AS
+SELECT site_id, local_date, air_temp_mean_c, air_temp_min_c, air_temp_max_c,
+       snow_depth_cm, snowfall_cm, source, qc_flags, 'daily' AS origin,
+       CAST(NULL AS INTEGER) AS hours
+FROM weather_daily_obs
+UNION ALL
+SELECT site_id, local_date,
+       avg(air_temp_c) FILTER (WHERE NOT qc_flagged(qc_flags, 'air_temp_c')),
+       min(air_temp_c) FILTER (WHERE NOT qc_flagged(qc_flags, 'air_temp_c')),
+       max(air_temp_c) FILTER (WHERE NOT qc_flagged(qc_flags, 'air_temp_c')),
+       max(snow_depth_cm) FILTER (WHERE NOT qc_flagged(qc_flags, 'snow_depth_cm')),
+       sum(snowfall_cm) FILTER (WHERE NOT qc_flagged(qc_flags, 'snowfall_cm')),
+       source || ' (hourly)',
+       list_filter([
+           CASE WHEN count(*) < 24 THEN 'incomplete_day:' || count(*) || 'h' END,
+           CASE WHEN count(*) FILTER (WHERE len(qc_flags) > 0) > 0
+                THEN 'ignored_flagged_hours:'
+                     || count(*) FILTER (WHERE len(qc_flags) > 0) END
+       ], lambda f: f IS NOT NULL),
+       'hourly', CAST(count(*) AS INTEGER)
+FROM weather_hourly_obs
+GROUP BY site_id, source, local_date;
+CREATE VIEW traffic_hourly AS
+SELECT site_id, hour_start, vehicles, source, qc_flags
+FROM (SELECT *, row_number() OVER (PARTITION BY site_id, hour_start
+                                   ORDER BY len(qc_flags), source) AS pick
+      FROM traffic_hourly_obs)
+WHERE pick = 1;
+CREATE VIEW photos AS
+SELECT site_id, camera_id, captured_at, path, sha256, status, bytes, time_source
+FROM photo_frames;
+"""),
+]
+
+#: Observation table, natural key and loaded columns, per canonical kind.
+TABLES = {
+    "weather_hourly": ("weather_hourly_obs", ("site_id", "source", "observed_at"),
+                       ("site_id", "source", "observed_at", "local_date", "air_temp_c",
+                        "snow_depth_cm", "snowfall_cm", "qc_flags", "ingest_run_id")),
+    "weather_daily": ("weather_daily_obs", ("site_id", "source", "local_date"),
+                      ("site_id", "source", "local_date", "air_temp_mean_c",
+                       "air_temp_min_c", "air_temp_max_c", "snow_depth_cm",
+                       "snowfall_cm", "qc_flags", "ingest_run_id")),
+    "traffic_hourly": ("traffic_hourly_obs", ("site_id", "source", "hour_start"),
+                       ("site_id", "source", "hour_start", "vehicles", "qc_flags",
+                        "ingest_run_id")),
+    "photos": ("photo_frames", ("site_id", "camera_id", "sha256"),
+               ("site_id", "camera_id", "sha256", "captured_at", "path", "bytes",
+                "time_source", "status", "qc_flags", "ingest_run_id")),
+}
+
+
+class StoreError(ValueError):
+    """A problem with the history database or a query, reported in one line."""
+
+
+def schema_version(con):
+    """Highest applied migration, 0 for a new database."""
+    exists = con.execute("SELECT count(*) FROM information_schema.tables "
+                         "WHERE table_name = 'schema_migrations'").fetchone()[0]
+    if not exists:
+        return 0
+    return con.execute("SELECT coalesce(max(version), 0) FROM schema_migrations").fetchone()[0]
+
+
+def migrate(con):
+    """Apply the migrations this database lacks, each in its own transaction."""
+    con.execute("CREATE TABLE IF NOT EXISTS schema_migrations ("
+                "version INTEGER PRIMARY KEY, description VARCHAR NOT NULL, "
+                "applied_at TIMESTAMPTZ NOT NULL DEFAULT current_timestamp)")
+    current = schema_version(con)
+    newest = MIGRATIONS[-1][0]
+    if current > newest:
+        raise StoreError(f"the database is at schema version {current}, newer than this "
+                         f"program's {newest}: upgrade corrugation")
+    for version, description, sql in MIGRATIONS:
+        if version <= current:
+            continue
+        with transaction(con):
+            con.execute(sql)
+            con.execute("INSERT INTO schema_migrations (version, description) VALUES (?, ?)",
+                        [version, description])
+
+
+@contextlib.contextmanager
+def writer(db_path):
+    """A read-write connection for one operation, with the schema up to date."""
+    db_path = pathlib.Path(db_path)
+    db_path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        con = duckdb.connect(str(db_path))
+    except duckdb.IOException as exc:
+        raise StoreError(f"cannot open {db_path} for writing (is another writer "
+                         f"running?): {exc}")
+    try:
+        con.execute("SET TimeZone = 'UTC'")
+        migrate(con)
+        yield con
+    finally:
+        con.close()
+
+
+@contextlib.contextmanager
+def reader(db_path):
+    """A read-only connection for one operation."""
+    db_path = pathlib.Path(db_path)
+    if not db_path.is_file():
+        raise StoreError(f"no history at {db_path} yet: ingest something first "
+                         f"(corrugation ingest ...)")
+    try:
+        con = duckdb.connect(str(db_path), read_only=True)
+    except duckdb.IOException as exc:
+        raise StoreError(f"cannot open {db_path}: {exc}")
+    try:
+        con.execute("SET TimeZone = 'UTC'")
+        yield con
+    finally:
+        con.close()
+
+
+def run_exists(con, ingest_run_id):
+    """Whether this exact input (same content, kind, format, site) was loaded before."""
+    return con.execute("SELECT count(*) FROM ingest_runs WHERE ingest_run_id = ?",
+                       [ingest_run_id]).fetchone()[0] > 0
+
+
+def record_run(con, run, rejections):
+    """Record an ingest run and its rejections, unless the same run is recorded.
+
+    The caller holds the transaction. A run already recorded keeps its first row,
+    so a repeated load of the same input leaves the database content unchanged.
+
+    Parameters
+    ----------
+    con : duckdb.DuckDBPyConnection
+        A :func:`writer` connection.
+    run : dict
+        The ``ingest_runs`` row.
+    rejections : list of tuple
+        ``(line, reason)`` of the rows (or, with line None, the file) refused.
+    """
+    if run_exists(con, run["ingest_run_id"]):
+        return
+    names = list(run)
+    con.execute(f"INSERT INTO ingest_runs ({', '.join(names)}) VALUES "
+                f"({', '.join('?' for _ in names)})", [run[n] for n in names])
+    if rejections:
+        refused = pd.DataFrame({
+            "ingest_run_id": run["ingest_run_id"], "source_path": run["source_path"],
+            "line": pd.array([None if line is None else int(line)
+                              for line, _ in rejections], dtype="Int64"),
+            "reason": [reason for _, reason in rejections]})
+        con.register("refused", refused)
+        try:
+            con.execute("INSERT INTO rejected_inputs SELECT ingest_run_id, source_path, "
+                        "line, reason FROM refused")
+        finally:
+            con.unregister("refused")
+
+
+@contextlib.contextmanager
+def transaction(con):
+    """One transaction: committed on success, rolled back on any error."""
+    con.execute("BEGIN TRANSACTION")
+    try:
+        yield con
+    except BaseException:
+        con.execute("ROLLBACK")
+        raise
+    con.execute("COMMIT")
+
+
+def load(con, kind, frame, run, rejections):
+    """Upsert canonical rows and record the run, all in one transaction.
+
+    Parameters
+    ----------
+    con : duckdb.DuckDBPyConnection
+        A :func:`writer` connection.
+    kind : str
+        A key of :data:`TABLES`.
+    frame : pandas.DataFrame
+        Rows with the table's loaded columns.
+    run : dict
+        The ``ingest_runs`` row (see :func:`record_run`).
+    rejections : list of tuple
+        ``(line, reason)`` of the rows refused.
+    """
+    table, _, columns = TABLES[kind]
+    with transaction(con):
+        con.register("incoming", frame[list(columns)])
+        try:
+            con.execute(f"INSERT OR REPLACE INTO {table} ({', '.join(columns)}) "
+                        f"SELECT {', '.join(columns)} FROM incoming")
+        finally:
+            con.unregister("incoming")
+        record_run(con, run, rejections)
+
+
+#: Statement types a user's query may run, and why each other kind is refused.
+QUERY_ALLOWED = {"SELECT", "EXPLAIN"}
+QUERY_REFUSALS = {
+    "INSERT": "the history is read-only here", "UPDATE": "the history is read-only here",
+    "DELETE": "the history is read-only here", "CREATE": "the history is read-only here",
+    "DROP": "the history is read-only here", "ALTER": "the history is read-only here",
+    "MERGE_INTO": "the history is read-only here",
+    "CREATE_FUNC": "the history is read-only here",
+    "ATTACH": "queries may not attach other databases",
+    "DETACH": "queries may not detach databases",
+    "LOAD": "queries may not install or load extensions",
+    "EXTENSION": "queries may not install or load extensions",
+    "COPY": "queries may not read or write files",
+    "COPY_DATABASE": "queries may not read or write files",
+    "EXPORT": "queries may not read or write files",
+}
+
+
+class QueryRefused(StoreError):
+    """A user's query that is not a read of the history."""
+
+
+def query(db_path, sql):
+    """Run a user's read-only SQL on the history.
+
+    Only SELECT-like statements (SELECT, WITH, FROM, DESCRIBE, SHOW, SUMMARIZE,
+    EXPLAIN) run; the connection is read-only, file access and extension loading
+    are switched off and the configuration is locked, so a query can neither write
+    nor read anything outside the database.
+
+    Parameters
+    ----------
+    db_path : pathlib.Path
+        The history database.
+    sql : str
+        One or more statements; the result of the last is returned.
+
+    Returns
+    -------
+    columns : list of str
+    rows : list of tuple
+
+    Raises
+    ------
+    QueryRefused
+        With the reason, for anything but a read.
+    StoreError
+        For SQL errors, in one line.
+    """
+    try:
+        statements = duckdb.extract_statements(sql)
+    except duckdb.Error as exc:
+        raise StoreError(f"SQL error: {_first_line(exc)}")
+    if not statements:
+        raise StoreError("no SQL statement given")
+    for statement in statements:
+        kind = statement.type.name
+        if kind not in QUERY_ALLOWED:
+            reason = QUERY_REFUSALS.get(
+                kind, "only SELECT queries (and DESCRIBE, SHOW, SUMMARIZE, EXPLAIN) run here")
+            raise QueryRefused(f"refused {kind} statement: {reason}")
+    with reader(db_path) as con:
+        for setting in ("SET enable_external_access = false",
+                        "SET autoinstall_known_extensions = false",
+                        "SET autoload_known_extensions = false",
+                        "SET lock_configuration = true"):
+            con.execute(setting)
+        try:
+            result = None
+            for statement in statements:
+                result = con.execute(statement.query)
+            columns = [d[0] for d in result.description or []]
+            return columns, result.fetchall()
+        except duckdb.PermissionException as exc:
+            raise QueryRefused(f"refused: queries may read only the history database, "
+                               f"not files or other databases ({_first_line(exc)})")
+        except duckdb.Error as exc:
+            raise StoreError(f"SQL error: {_first_line(exc)}")
+
+
+def _first_line(exc):
+    return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__

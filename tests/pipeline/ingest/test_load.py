@@ -1,0 +1,153 @@
+"""Tests of corrugation.pipeline.ingest.load: ingest end to end."""
+
+import pandas as pd
+import pytest
+
+from corrugation.pipeline import sites, store
+from corrugation.pipeline.ingest import load
+
+CSV = ("observed_at,air_temp_c,snow_depth_cm,snowfall_cm,station\n"
+       "2016-01-19T12:00:00+09:00,-1.2,61,0.5,札幌\n"
+       "2016-01-19T13:00:00+09:00,-0.8,,0.0,札幌\n"
+       "2016-01-19T14:00:00+09:00,-1.0,60,0,札幌\n"
+       "2016-01-19T14:00:00+09:00,-1.0,60,0,札幌\n"
+       "2016-01-19T15:00:00+09:00,x,60,0,札幌\n")
+
+
+@pytest.fixture
+def env(tmp_path):
+    """A data home, its database path and the known sites."""
+    known = sites.list_sites(tmp_path)
+    return tmp_path, tmp_path / "history.duckdb", known
+
+
+def ingest(env, path, kind="weather", site="sapporo-tollgate", **kwargs):
+    """Ingest one path into env's database."""
+    home, db, known = env
+    return load.ingest_path(db, kind, path, known[site], known, **kwargs)
+
+
+def contents(db):
+    """Every row of every table, for comparing states of the database."""
+    with store.reader(db) as con:
+        tables = [r[0] for r in con.execute(
+            "SELECT table_name FROM information_schema.tables "
+            "WHERE table_type = 'BASE TABLE' ORDER BY 1").fetchall()]
+        return {t: sorted(map(repr, con.execute(f"SELECT * FROM {t}").fetchall()))
+                for t in tables}
+
+
+def test_counts_and_rows(env, tmp_path):
+    """Accepted, flagged and rejected add up to the input rows, each with a reason."""
+    path = tmp_path / "w.csv"
+    path.write_text(CSV)
+    report = ingest(env, path, format_name="canonical")
+    assert (report.accepted, report.flagged, report.rejected) == (3, 0, 2)
+    assert [line for line, _ in report.rejections] == [5, 6]
+    with store.reader(env[1]) as con:
+        rows = con.execute("SELECT source, local_date, snow_depth_cm FROM weather_hourly "
+                           "ORDER BY observed_at").fetchall()
+        assert rows[0][0] == "canonical:札幌" and str(rows[0][1]) == "2016-01-19"
+        assert rows[1][2] is None  # missing stays missing
+        assert con.execute("SELECT count(*) FROM rejected_inputs").fetchone()[0] == 2
+
+
+def test_ingesting_twice_leaves_content_unchanged(env, tmp_path):
+    """A repeated ingest of the same file changes no row of any table."""
+    path = tmp_path / "w.csv"
+    path.write_text(CSV)
+    ingest(env, path, format_name="canonical")
+    before = contents(env[1])
+    again = ingest(env, path, format_name="canonical")
+    assert again.repeated
+    assert contents(env[1]) == before
+
+
+def test_local_date_follows_the_hour_ending_convention(env, tmp_path):
+    """An observation at local 00:00 belongs to the day before (JMA's hour 24)."""
+    path = tmp_path / "w.csv"
+    path.write_text("observed_at,air_temp_c\n2016-01-20T00:00:00+09:00,-1\n"
+                    "2016-01-20T01:00:00+09:00,-2\n")
+    ingest(env, path, format_name="canonical")
+    with store.reader(env[1]) as con:
+        dates = [str(r[0]) for r in con.execute(
+            "SELECT local_date FROM weather_hourly ORDER BY observed_at").fetchall()]
+    assert dates == ["2016-01-19", "2016-01-20"]
+
+
+def test_multi_station_rows_go_to_their_sites(env, tmp_path):
+    """Stations map to sites by their [station] names; unknown ones are rejected."""
+    home, db, _ = env
+    sites.add_site(home, "asahikawa", "Asia/Tokyo")
+    text = (home / "sites" / "asahikawa.toml").read_text().replace(
+        "names = []", 'names = ["旭川"]')
+    (home / "sites" / "asahikawa.toml").write_text(text)
+    known = sites.list_sites(home)
+    path = tmp_path / "m.csv"
+    path.write_text("observed_at,air_temp_c,station\n2021-03-10T01:00+09:00,2.0,旭川\n"
+                    "2021-03-10T01:00+09:00,2.3,札幌\n2021-03-10T01:00+09:00,1.0,帯広\n")
+    report = load.ingest_path(db, "weather", path, known["sapporo-tollgate"], known,
+                              format_name="canonical")
+    assert report.site_ids == ("asahikawa", "sapporo-tollgate")
+    assert report.rejected == 1 and "帯広" in report.rejections[0][1]
+
+
+def test_unreadable_file_is_recorded_and_others_still_load(env, tmp_path):
+    """A file that cannot be read is one stored rejection; it does not stop others."""
+    bad = tmp_path / "bad.bin"
+    bad.write_bytes(b"\x00\xff\xfe")
+    good = tmp_path / "w.csv"
+    good.write_text(CSV)
+    report = ingest(env, bad)
+    assert report.error and "bad.bin" in report.error
+    assert ingest(env, good, format_name="canonical").accepted == 3
+    with store.reader(env[1]) as con:
+        assert con.execute("SELECT format, rejected FROM ingest_runs WHERE source_path "
+                           "LIKE '%bad.bin'").fetchall() == [("unreadable", 1)]
+
+
+def test_a_failed_load_writes_nothing(env, tmp_path, monkeypatch):
+    """A failure inside the load rolls back the rows and the run together."""
+    path = tmp_path / "w.csv"
+    path.write_text(CSV)
+
+    def fail(*args):
+        raise RuntimeError("disk full")
+    monkeypatch.setattr(store, "record_run", fail)
+    with pytest.raises(RuntimeError):
+        ingest(env, path, format_name="canonical")
+    with store.reader(env[1]) as con:
+        assert con.execute("SELECT count(*) FROM weather_hourly_obs").fetchone()[0] == 0
+
+
+def test_daily_view_aggregates_clean_hours_only(env, tmp_path):
+    """weather_daily's hourly aggregates skip flagged values and say how many."""
+    path = tmp_path / "w.csv"
+    rows = [f"2016-01-19T{h:02d}:00:00+09:00,{-1.0 - 0.1 * h:.1f},60,0.5" for h in range(1, 24)]
+    rows.append("2016-01-20T00:00:00+09:00,30.0,60,0.5")  # hour 24: a spike
+    path.write_text("observed_at,air_temp_c,snow_depth_cm,snowfall_cm\n" + "\n".join(rows))
+    ingest(env, path, format_name="canonical")
+    with store.reader(env[1]) as con:
+        row = con.execute("SELECT air_temp_max_c, snowfall_cm, hours, qc_flags FROM "
+                          "weather_daily WHERE origin = 'hourly'").fetchone()
+    assert row[0] == pytest.approx(-1.1) and row[1] == pytest.approx(12.0) and row[2] == 24
+    assert row[3] == ["ignored_flagged_hours:1"]
+
+
+def test_photos_need_a_camera(env, tmp_path):
+    """A site with two cameras needs --camera for a photo directory."""
+    report = ingest(env, tmp_path, kind="photos")
+    assert "--camera" in report.error
+
+
+def test_run_id_is_deterministic():
+    """The same input loaded the same way has the same run id."""
+    assert load.run_id("k", "f", "s", None, "abc") == load.run_id("k", "f", "s", None, "abc")
+    assert load.run_id("k", "f", "s", None, "abc") != load.run_id("k", "f", "t", None, "abc")
+
+
+def test_local_dates_in_the_site_zone():
+    """Local dates come from the site's zone, not UTC."""
+    instants = pd.Series(pd.to_datetime(["2016-01-19T15:30Z", "2016-01-19T14:30Z"]))
+    dates = load.local_dates(instants, "Asia/Tokyo")
+    assert [str(d.date()) for d in dates] == ["2016-01-20", "2016-01-19"]
