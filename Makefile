@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench bench-simulator bench-ingest clean
 
 $(BIN)/corrugation: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,8 +17,13 @@ demo: $(BIN)/corrugation
 test: $(BIN)/corrugation
 	$(BIN)/python -m pytest -q
 
-bench: $(BIN)/corrugation
+bench: bench-simulator bench-ingest
+
+bench-simulator: $(BIN)/corrugation
 	$(BIN)/python benchmarks/bench_simulator.py
+
+bench-ingest: $(BIN)/corrugation
+	$(BIN)/python benchmarks/bench_ingest.py
 
 clean:
 	rm -rf $(VENV) reports/*.png

@@ -296,6 +296,9 @@ def cmd_ingest(args):
     if args.format:
         from corrugation.pipeline.ingest.formats import find_format
         find_format(args.kind, args.format)
+    if args.kind == "photos" and not args.camera and len(site.cameras) != 1:
+        raise UserError(f"photos need --camera (site {site.id} has cameras: "
+                        f"{', '.join(site.cameras) or 'none'})")
     if args.camera and args.kind != "photos":
         raise UserError("--camera applies to photos only")
     if args.camera and site.cameras and args.camera not in site.cameras:

@@ -87,31 +87,31 @@ def deduplicate(frame, key, values):
     if frame.empty:
         return frame, []
     frame = frame.reset_index(drop=True)
-    repeated = frame.duplicated(key, keep="first")
+    repeated = frame.duplicated(key, keep="first").to_numpy()
     if not repeated.any():
         return frame, []
-    first = frame.groupby(key, sort=False, dropna=False).ngroup()
-    first_index = frame.index.to_series().groupby(first).transform("min")
-    rejections = []
-    conflicting = set()
+    # Groups are numbered in order of first appearance, so the first row of group g
+    # is the g-th of the unique group numbers' first positions.
+    group = frame.groupby(key, sort=False, dropna=False).ngroup().to_numpy()
+    _, first_positions = np.unique(group, return_index=True)
+    first = first_positions[group]
     compare = frame[values].to_numpy(dtype=float)
-    for i in np.flatnonzero(repeated.to_numpy()):
-        j = first_index.iloc[i]
-        same = np.array_equal(compare[i], compare[j], equal_nan=True)
-        line, kept_line = frame.at[i, "line"], frame.at[j, "line"]
-        if same:
-            rejections.append((line, f"duplicate of line {kept_line}"))
-        else:
-            conflicting.add(j)
-            detail = ", ".join(f"{c} {compare[i][k]:g} vs {compare[j][k]:g}"
-                               for k, c in enumerate(values)
-                               if not (compare[i][k] == compare[j][k]
-                                       or (np.isnan(compare[i][k]) and np.isnan(compare[j][k]))))
-            rejections.append((line, f"conflicts with line {kept_line} ({detail}); "
-                                     f"line {kept_line} kept and flagged"))
-    kept = frame[~repeated.to_numpy()].copy()
+    equal = (compare == compare[first]) | (np.isnan(compare) & np.isnan(compare[first]))
+    same = equal.all(axis=1)
+    lines = frame["line"].to_numpy()
+    rejections = [(lines[i], f"duplicate of line {lines[first[i]]}")
+                  for i in np.flatnonzero(repeated & same)]
+    conflicts = np.flatnonzero(repeated & ~same)
+    for i in conflicts:
+        j = first[i]
+        detail = ", ".join(f"{c} {compare[i, k]:g} vs {compare[j, k]:g}"
+                           for k, c in enumerate(values) if not equal[i, k])
+        rejections.append((lines[i], f"conflicts with line {lines[j]} ({detail}); "
+                                     f"line {lines[j]} kept and flagged"))
+    rejections.sort(key=lambda r: r[0])
+    kept = frame[~repeated].copy()
     flags = kept["qc_flags"].tolist()
-    _add_flag(flags, kept.index.isin(list(conflicting)), "duplicate_conflict")
+    _add_flag(flags, kept.index.isin(first[conflicts]), "duplicate_conflict")
     kept["qc_flags"] = flags
     return kept.reset_index(drop=True), rejections
 

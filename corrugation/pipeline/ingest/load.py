@@ -187,6 +187,9 @@ def ingest_path(db_path, kind, path, site, sites, *, format_name=None, camera_id
         fmt, result = _read(path, kind, format_name, site, camera_id)
     except (FormatError, ValueError, OSError, UnicodeError) as exc:
         message = str(exc)
+        if isinstance(exc, UnicodeDecodeError):
+            message = (f"not {exc.encoding} text (byte {exc.start}: {exc.reason}); "
+                       f"is the file in another encoding?")
         report.error = message if message.startswith(str(path)) else f"{path}: {message}"
         _record_unreadable(db_path, kind, path, site, camera_id, report)
         return report

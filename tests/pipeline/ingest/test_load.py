@@ -151,3 +151,101 @@ def test_local_dates_in_the_site_zone():
     instants = pd.Series(pd.to_datetime(["2016-01-19T15:30Z", "2016-01-19T14:30Z"]))
     dates = load.local_dates(instants, "Asia/Tokyo")
     assert [str(d.date()) for d in dates] == ["2016-01-20", "2016-01-19"]
+
+
+@pytest.mark.parametrize("relative, kind, format_name", [
+    ("weather/jma_obsdl/standard.csv", "weather", "jma-obsdl"),
+    ("weather/jma_obsdl/web-format.csv", "weather", "jma-obsdl"),
+    ("weather/jma_obsdl/split-date.csv", "weather", "jma-obsdl"),
+    ("weather/jma_obsdl/with-pref.csv", "weather", "jma-obsdl"),
+    ("weather/jma_obsdl/multi-stn.csv", "weather", "jma-obsdl"),
+    ("weather/jma_obsdl/daily.csv", "weather", "jma-obsdl"),
+    ("weather/jma_etrn_scraped/石狩地方札幌2020_1.csv", "weather", "jma-etrn"),
+    ("weather/jma_sukayu/sukayu_historical_obs_daily.csv", "weather", "sukayu"),
+    ("weather/ghcn_daily/USW00014922_MSP_2014_long.csv", "weather", "ghcn-long"),
+    ("traffic/Metro_Interstate_Traffic_Volume.csv", "traffic", "uci-hourly"),
+])
+def test_real_files_are_detected(shared_data, relative, kind, format_name):
+    """Every shared file is recognised as its format without --format."""
+    from corrugation.pipeline.ingest import formats
+    assert formats.detect_format(kind, shared_data / relative).name == format_name
+
+
+@pytest.mark.parametrize("relative", ["weather/jma_obsdl/sunshine-data-sapporo.csv",
+                                      "weather/jma_obsdl/month.csv",
+                                      "images/textures/brick.png"])
+def test_real_files_we_cannot_use_are_refused(env, shared_data, relative):
+    """Sunshine, monthly aggregates and images are refused in one line, and stored."""
+    report = ingest(env, shared_data / relative)
+    assert report.error and relative.split("/")[-1] in report.error
+    assert "\n" not in report.error
+
+
+def test_jma_variants_give_one_series_in_the_history(env, shared_data):
+    """All obsdl variants load into the same rows of weather_hourly, not copies."""
+    folder = shared_data / "weather" / "jma_obsdl"
+    home, db, known = env
+    sites.add_site(home, "asahikawa", "Asia/Tokyo")
+    path = home / "sites" / "asahikawa.toml"
+    path.write_text(path.read_text().replace("names = []", 'names = ["旭川"]'))
+    known = sites.list_sites(home)
+    site = known["asahikawa"]
+    first = load.ingest_path(db, "weather", folder / "standard.csv", site, known)
+    assert (first.accepted + first.flagged, first.rejected) == (5112, 0)
+    with store.reader(db) as con:
+        before = con.execute("SELECT observed_at, air_temp_c, snow_depth_cm FROM "
+                             "weather_hourly WHERE site_id = 'asahikawa' "
+                             "ORDER BY 1").fetchall()
+    for name in ("web-format.csv", "split-date.csv", "with-pref.csv"):
+        load.ingest_path(db, "weather", folder / name, site, known)
+    with store.reader(db) as con:
+        after = con.execute("SELECT observed_at, air_temp_c, snow_depth_cm FROM "
+                            "weather_hourly WHERE site_id = 'asahikawa' "
+                            "ORDER BY 1").fetchall()
+        sources = con.execute("SELECT DISTINCT source FROM weather_hourly_obs").fetchall()
+        deepest = con.execute("SELECT max(snow_depth_cm) FROM weather_daily WHERE "
+                              "site_id = 'asahikawa' AND origin = 'hourly'").fetchone()[0]
+    assert after == before and len(after) == 5112
+    assert sources == [("jma:旭川",)]
+    assert deepest == 109.0
+
+
+def test_multi_station_file_routes_to_two_sites(env, shared_data):
+    """multi-stn.csv puts 札幌 rows in the Sapporo site and 旭川 rows in Asahikawa's."""
+    home, db, _ = env
+    sites.add_site(home, "asahikawa", "Asia/Tokyo")
+    path = home / "sites" / "asahikawa.toml"
+    path.write_text(path.read_text().replace("names = []", 'names = ["旭川"]'))
+    known = sites.list_sites(home)
+    report = load.ingest_path(db, "weather", shared_data / "weather/jma_obsdl/multi-stn.csv",
+                              known["sapporo-tollgate"], known)
+    assert report.site_ids == ("asahikawa", "sapporo-tollgate")
+    with store.reader(db) as con:
+        counts = dict(con.execute("SELECT site_id, count(*) FROM weather_hourly "
+                                  "GROUP BY 1").fetchall())
+    assert counts == {"asahikawa": 2736, "sapporo-tollgate": 2736}
+
+
+def test_uci_duplicates_collapse_and_conflicts_would_be_flagged(env, shared_data):
+    """The I-94 file's 7,629 repeated weather rows are rejected as duplicates."""
+    home, db, _ = env
+    sites.add_site(home, "i94", "America/Chicago")
+    known = sites.list_sites(home)
+    report = load.ingest_path(db, "traffic", shared_data / "traffic" /
+                              "Metro_Interstate_Traffic_Volume.csv", known["i94"], known)
+    assert report.accepted + report.flagged == 40575
+    assert report.rejected == 7629
+    assert all(reason.startswith("duplicate of line") for _, reason in report.rejections)
+    with store.reader(db) as con:
+        assert con.execute("SELECT max(vehicles) FROM traffic_hourly").fetchone()[0] == 7280
+        assert con.execute("SELECT count(*) FROM rejected_inputs").fetchone()[0] == 7629
+
+
+def test_wrong_encoding_is_one_line(env, tmp_path):
+    """A canonical CSV saved as Shift_JIS is refused naming the file and encoding."""
+    path = tmp_path / "sjis.csv"
+    path.write_bytes("observed_at,air_temp_c,station\n2016-01-19T00:00Z,-1,札幌\n"
+                     .encode("cp932"))
+    report = ingest(env, path, format_name="canonical")
+    assert "sjis.csv" in report.error and "utf-8" in report.error
+    assert "\n" not in report.error
