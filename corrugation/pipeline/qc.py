@@ -4,7 +4,8 @@ Checks after MADIS and Clarus (the US road-weather QC systems) and METRo: sensor
 range, step (a jump between successive hours), persistence (a stuck sensor),
 duplicates with conflicting values, out-of-order and future timestamps, and unit
 sanity (temperatures that only make sense in kelvin or °F). A check never drops a
-value: it appends a flag to the row's ``qc_flags``. A flag naming an element
+value: it returns the rows to flag (``{flag: mask}``) and :func:`apply_flags` appends
+the flags to the rows' ``qc_flags``, in one pass. A flag naming an element
 (``"range:air_temp_c"``) marks that value; a flag without one (``"duplicate_conflict"``)
 marks the whole row. Later steps ignore flagged values by default and say so.
 
@@ -55,10 +56,36 @@ FAHRENHEIT_MEDIAN_C = 40.0
 FAHRENHEIT_WITH_SNOW_MEDIAN_C = 10.0
 
 
-def _add_flag(flags, mask, flag):
-    """Append ``flag`` to the flag lists of the rows where ``mask`` is true."""
-    for i in np.flatnonzero(np.asarray(mask, dtype=bool)):
-        flags[i] = flags[i] + [flag]
+def apply_flags(frame, *found):
+    """Append the flags of one or more checks to ``frame["qc_flags"]``.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Canonical rows; changed in place and returned.
+    *found : dict of str to numpy.ndarray
+        Each a check's result: flag -> boolean mask over the rows, by position.
+    """
+    flags = None
+    for result in found:
+        for flag, mask in result.items():
+            rows = np.flatnonzero(mask)
+            if rows.size == 0:
+                continue
+            if flags is None:
+                flags = frame["qc_flags"].tolist()
+            for i in rows:
+                flags[i] = flags[i] + [flag]
+    if flags is not None:
+        frame["qc_flags"] = flags
+    return frame
+
+
+def _positions(frame, ordered, mask):
+    """A mask over ``frame``'s rows from a mask over the same rows reordered."""
+    hit = np.zeros(len(frame), dtype=bool)
+    hit[frame.index.get_indexer(ordered.index[mask])] = True
+    return hit
 
 
 def deduplicate(frame, key, values):
@@ -87,14 +114,13 @@ def deduplicate(frame, key, values):
     if frame.empty:
         return frame, []
     frame = frame.reset_index(drop=True)
-    repeated = frame.duplicated(key, keep="first").to_numpy()
-    if not repeated.any():
-        return frame, []
-    # Groups are numbered in order of first appearance, so the first row of group g
-    # is the g-th of the unique group numbers' first positions.
+    # One hashing pass: the first row of each key, then every row's first row.
     group = frame.groupby(key, sort=False, dropna=False).ngroup().to_numpy()
     _, first_positions = np.unique(group, return_index=True)
     first = first_positions[group]
+    repeated = first != np.arange(len(frame))
+    if not repeated.any():
+        return frame, []
     compare = frame[values].to_numpy(dtype=float)
     equal = (compare == compare[first]) | (np.isnan(compare) & np.isnan(compare[first]))
     same = equal.all(axis=1)
@@ -110,9 +136,7 @@ def deduplicate(frame, key, values):
                                      f"line {lines[j]} kept and flagged"))
     rejections.sort(key=lambda r: r[0])
     kept = frame[~repeated].copy()
-    flags = kept["qc_flags"].tolist()
-    _add_flag(flags, kept.index.isin(first[conflicts]), "duplicate_conflict")
-    kept["qc_flags"] = flags
+    apply_flags(kept, {"duplicate_conflict": kept.index.isin(first[conflicts])})
     return kept.reset_index(drop=True), rejections
 
 
@@ -125,14 +149,18 @@ def check_range(frame, ranges):
         Canonical rows; only columns named in ``ranges`` are checked.
     ranges : dict
         Element to ``(low, high)`` in the element's unit, e.g. ``RANGES[kind]``.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Flag -> rows to flag.
     """
-    flags = frame["qc_flags"].tolist()
+    found = {}
     for column, (low, high) in ranges.items():
         if column in frame:
             v = frame[column].to_numpy(dtype=float)
-            _add_flag(flags, (v < low) | (v > high), f"range:{column}")
-    frame["qc_flags"] = flags
-    return frame
+            found[f"range:{column}"] = (v < low) | (v > high)
+    return found
 
 
 def check_step(frame, time_column, steps=None, group="station"):
@@ -153,7 +181,7 @@ def check_step(frame, time_column, steps=None, group="station"):
         Column whose values are separate series.
     """
     steps = STEPS if steps is None else steps
-    flags = frame["qc_flags"].tolist()
+    found = {}
     ordered = frame.sort_values([group, time_column], kind="stable")
     hour = pd.Timedelta(hours=1)
     consecutive = ((ordered[time_column].diff() == hour)
@@ -167,11 +195,8 @@ def check_step(frame, time_column, steps=None, group="station"):
             returned = (np.roll(jumped, 1) & two_hours
                         & (v.diff(2).abs().to_numpy() <= limit))
             returned[0] = False
-            hit = np.zeros(len(frame), dtype=bool)
-            hit[frame.index.get_indexer(ordered.index[jumped & ~returned])] = True
-            _add_flag(flags, hit, f"step:{column}")
-    frame["qc_flags"] = flags
-    return frame
+            found[f"step:{column}"] = _positions(frame, ordered, jumped & ~returned)
+    return found
 
 
 def check_persistence(frame, time_column, hours=None, group="station"):
@@ -193,7 +218,7 @@ def check_persistence(frame, time_column, hours=None, group="station"):
         Column whose values are separate series.
     """
     hours = PERSISTENCE_HOURS if hours is None else hours
-    flags = frame["qc_flags"].tolist()
+    found = {}
     ordered = frame.sort_values([group, time_column], kind="stable")
     for column, limit in hours.items():
         if column not in frame:
@@ -209,26 +234,18 @@ def check_persistence(frame, time_column, hours=None, group="station"):
         stuck = (run_length >= limit) & ~np.isnan(v)
         if column == "vehicles":
             stuck &= v != 0
-        hit = np.zeros(len(frame), dtype=bool)
-        hit[frame.index.get_indexer(ordered.index[stuck])] = True
-        _add_flag(flags, hit, f"persistence:{column}")
-    frame["qc_flags"] = flags
-    return frame
+        found[f"persistence:{column}"] = _positions(frame, ordered, stuck)
+    return found
 
 
 def check_order(frame, time_column, group="station"):
     """Flag rows whose instant is not after the previous row's of the same series
     in file order (``out_of_order``)."""
-    flags = frame["qc_flags"].tolist()
     by_line = frame.sort_values("line", kind="stable")
     earlier = by_line.groupby(group, sort=False)[time_column].cummax().shift()
     same = by_line[group] == by_line[group].shift()
     bad = (same & (by_line[time_column] < earlier)).to_numpy()
-    hit = np.zeros(len(frame), dtype=bool)
-    hit[frame.index.get_indexer(by_line.index[bad])] = True
-    _add_flag(flags, hit, "out_of_order")
-    frame["qc_flags"] = flags
-    return frame
+    return {"out_of_order": _positions(frame, by_line, bad)}
 
 
 def check_future(frame, time_column, now):
@@ -244,12 +261,9 @@ def check_future(frame, time_column, now):
     now : pandas.Timestamp
         The present, UTC.
     """
-    flags = frame["qc_flags"].tolist()
     times = frame[time_column]
     limit = now if times.dt.tz is not None else now.tz_convert(None).normalize()
-    _add_flag(flags, (times > limit).to_numpy(), "future")
-    frame["qc_flags"] = flags
-    return frame
+    return {"future": (times > limit).to_numpy()}
 
 
 def check_temperature_units(frame, columns=("air_temp_c", "air_temp_mean_c",
@@ -258,11 +272,13 @@ def check_temperature_units(frame, columns=("air_temp_c", "air_temp_mean_c",
 
     Returns
     -------
-    list of str
+    found : dict of str to numpy.ndarray
+        Flag -> rows to flag.
+    notes : list of str
         A note per suspicious column, for the user.
     """
     notes = []
-    flags = frame["qc_flags"].tolist()
+    found = {}
     for column in columns:
         if column not in frame or frame[column].isna().all():
             continue
@@ -274,8 +290,7 @@ def check_temperature_units(frame, columns=("air_temp_c", "air_temp_mean_c",
             unit = "fahrenheit"
         else:
             continue
-        _add_flag(flags, frame[column].notna().to_numpy(), f"unit_{unit}:{column}")
+        found[f"unit_{unit}:{column}"] = frame[column].notna().to_numpy()
         notes.append(f"{column} has a median of {median:.1f}: the values look like "
                      f"{unit}, not degC; flagged, not converted")
-    frame["qc_flags"] = flags
-    return frame, notes
+    return found, notes

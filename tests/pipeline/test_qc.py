@@ -20,18 +20,23 @@ def flagged(frame, flag):
     return [int(l) for l, f in zip(frame["line"], frame["qc_flags"]) if flag in f]
 
 
+def checked(frame, check, *args):
+    """The frame with one check's flags applied."""
+    return qc.apply_flags(frame, check(frame, *args))
+
+
 def test_range_flags_only_out_of_range_values():
     """Values outside the element's range get range:<element>; NaN is not flagged."""
-    frame = qc.check_range(hourly([-1.0, 80.0, np.nan, -70.0]),
-                           qc.RANGES["weather_hourly"])
+    frame = hourly([-1.0, 80.0, np.nan, -70.0])
+    frame = qc.apply_flags(frame, qc.check_range(frame, qc.RANGES["weather_hourly"]))
     assert flagged(frame, "range:air_temp_c") == [3, 5]
 
 
 def test_step_flags_a_spike_once_and_a_step_at_its_start():
     """A spike flags the spiked hour only; a lasting jump flags its first hour."""
-    spike = qc.check_step(hourly([-1.0, -1.2, 20.0, -1.3, -1.1]), "observed_at")
+    spike = checked(hourly([-1.0, -1.2, 20.0, -1.3, -1.1]), qc.check_step, "observed_at")
     assert flagged(spike, "step:air_temp_c") == [4]
-    step = qc.check_step(hourly([-1.0, -1.2, 15.0, 15.5, 15.2]), "observed_at")
+    step = checked(hourly([-1.0, -1.2, 15.0, 15.5, 15.2]), qc.check_step, "observed_at")
     assert flagged(step, "step:air_temp_c") == [4]
 
 
@@ -39,12 +44,13 @@ def test_step_ignores_gaps():
     """Hours that are not consecutive are not compared."""
     frame = hourly([-1.0, 20.0])
     frame.loc[1, "observed_at"] += pd.Timedelta(hours=5)
-    assert flagged(qc.check_step(frame, "observed_at"), "step:air_temp_c") == []
+    assert flagged(checked(frame, qc.check_step, "observed_at"), "step:air_temp_c") == []
 
 
 def test_persistence_flags_a_stuck_sensor():
     """12 identical hourly temperatures are a stuck sensor; 11 are not."""
-    frame = qc.check_persistence(hourly([-1.0] * 12 + [-2.0] + [-3.0] * 11), "observed_at")
+    frame = checked(hourly([-1.0] * 12 + [-2.0] + [-3.0] * 11), qc.check_persistence,
+                    "observed_at")
     assert flagged(frame, "persistence:air_temp_c") == list(range(2, 14))
 
 
@@ -52,7 +58,7 @@ def test_persistence_leaves_zero_traffic_alone():
     """A night of zero counts is real; six identical non-zero counts are stuck."""
     frame = hourly([0.0] * 8 + [42.0] * 6, column="vehicles")
     frame = frame.rename(columns={"observed_at": "hour_start"})
-    frame = qc.check_persistence(frame, "hour_start")
+    frame = checked(frame, qc.check_persistence, "hour_start")
     assert flagged(frame, "persistence:vehicles") == list(range(10, 16))
 
 
@@ -72,9 +78,9 @@ def test_order_and_future():
     """A row earlier than one before it in the file is out of order; after now, future."""
     frame = hourly([1.0, 2.0, 3.0])
     frame.loc[2, "observed_at"] = frame.loc[0, "observed_at"] - pd.Timedelta(hours=1)
-    frame = qc.check_order(frame, "observed_at")
+    frame = checked(frame, qc.check_order, "observed_at")
     assert flagged(frame, "out_of_order") == [4]
-    frame = qc.check_future(frame, "observed_at", pd.Timestamp("2016-01-19T00:30Z"))
+    frame = checked(frame, qc.check_future, "observed_at", pd.Timestamp("2016-01-19T00:30Z"))
     assert flagged(frame, "future") == [3]
 
 
@@ -85,7 +91,9 @@ def test_order_and_future():
 ])
 def test_temperature_units(values, snow_cm, unit):
     """Temperatures that only make sense in kelvin or degF are flagged with a note."""
-    frame, notes = qc.check_temperature_units(hourly(values).assign(snow_depth_cm=snow_cm))
+    frame = hourly(values).assign(snow_depth_cm=snow_cm)
+    found, notes = qc.check_temperature_units(frame)
+    frame = qc.apply_flags(frame, found)
     assert all(f"unit_{unit}:air_temp_c" in f for f in frame["qc_flags"])
     assert unit in notes[0]
 
@@ -94,5 +102,5 @@ def test_temperature_units(values, snow_cm, unit):
                                              ([28.0, 30.5, 33.0], 0.0)])
 def test_celsius_temperatures_pass_unit_check(values, snow_cm):
     """Winter degC with snow, and a hot summer without, raise no unit flag."""
-    frame, notes = qc.check_temperature_units(hourly(values).assign(snow_depth_cm=snow_cm))
-    assert not notes and not any(frame["qc_flags"])
+    found, notes = qc.check_temperature_units(hourly(values).assign(snow_depth_cm=snow_cm))
+    assert not notes and not any(mask.any() for mask in found.values())

@@ -112,17 +112,19 @@ def _quality_control(kind, frame, now):
     if kind in KEYS:
         key, values = KEYS[kind]
         frame, rejections = qc.deduplicate(frame, key, values)
+    time_column = TIME_COLUMN[kind]
+    found = [qc.check_future(frame, time_column, now)]
     if kind in ("weather_hourly", "weather_daily"):
-        frame, notes = qc.check_temperature_units(frame)
+        units, notes = qc.check_temperature_units(frame)
+        found.append(units)
     if kind in qc.RANGES:
-        frame = qc.check_range(frame, qc.RANGES[kind])
+        found.append(qc.check_range(frame, qc.RANGES[kind]))
     if kind in ("weather_hourly", "traffic_hourly"):
-        frame = qc.check_step(frame, TIME_COLUMN[kind])
-        frame = qc.check_persistence(frame, TIME_COLUMN[kind])
+        found.append(qc.check_step(frame, time_column))
+        found.append(qc.check_persistence(frame, time_column))
     if kind != "photos":
-        frame = qc.check_order(frame, TIME_COLUMN[kind])
-    frame = qc.check_future(frame, TIME_COLUMN[kind], now)
-    return frame, rejections, notes
+        found.append(qc.check_order(frame, time_column))
+    return qc.apply_flags(frame, *found), rejections, notes
 
 
 def _read(path, kind, format_name, site, camera_id):
@@ -196,18 +198,21 @@ def ingest_path(db_path, kind, path, site, sites, *, format_name=None, camera_id
     report.format = fmt.name
     report.notes = list(result.notes)
     rejections = [(r.line, r.reason) for r in result.rejected]
-    frame = result.frame.copy()
+    frame = result.frame.reset_index(drop=True)
     if result.kind == "photos":
-        frame["station"] = ""
+        frame = frame.assign(station="")
     routed = _route(frame, site, sites, rejections)
-    frame = frame[routed.notna()].copy()
-    frame["site_id"] = routed[routed.notna()]
-    frame, duplicates, qc_notes = _quality_control(result.kind, frame.reset_index(drop=True),
-                                                   now)
+    known = routed.notna().to_numpy()
+    frame = frame.assign(site_id=routed.to_numpy())
+    if not known.all():
+        frame = frame[known].reset_index(drop=True)
+    frame, duplicates, qc_notes = _quality_control(result.kind, frame, now)
     rejections += duplicates
     report.notes += qc_notes
-    station = frame["station"].fillna("")
-    frame["source"] = fmt.provider + station.where(station == "", ":" + station)
+    # One source name per station, mapped: cheaper than string arithmetic per row.
+    names = {s: fmt.provider + (f":{s}" if s else "")
+             for s in frame["station"].fillna("").unique()}
+    frame["source"] = frame["station"].fillna("").map(names)
     if result.kind == "weather_hourly":
         dates = pd.Series(pd.NaT, index=frame.index, dtype="datetime64[ns]")
         for site_id, rows in frame.groupby("site_id").groups.items():
@@ -221,7 +226,7 @@ def ingest_path(db_path, kind, path, site, sites, *, format_name=None, camera_id
     identifier = run_id(result.kind, fmt.name, site.id, camera_id, sha)
     frame["ingest_run_id"] = identifier
     rejections.sort(key=lambda r: (r[0] is None, r[0] or 0))
-    flagged = int(frame["qc_flags"].map(len).gt(0).sum())
+    flagged = sum(1 for flags in frame["qc_flags"] if flags)
     report.kind = result.kind
     report.site_ids = tuple(sorted(frame["site_id"].unique()))
     report.accepted = len(frame) - flagged
