@@ -331,19 +331,28 @@ def cmd_query(args):
         import csv
         writer = csv.writer(sys.stdout)
         writer.writerow(columns)
-        writer.writerows(_plain(row) for row in rows)
+        writer.writerows(_plain(row, lists=True) for row in rows)
     else:
         _print_table(columns, rows)
     return 0
 
 
-def _plain(row):
-    """Values JSON and CSV can carry: instants and dates as ISO 8601 text."""
-    return [v.isoformat() if hasattr(v, "isoformat") else v for v in row]
+def _plain(row, lists=False):
+    """Values JSON and CSV can carry: instants and dates as ISO 8601 text; with
+    ``lists``, lists (QC flags) as ``;``-separated text."""
+    out = []
+    for v in row:
+        if hasattr(v, "isoformat"):
+            v = v.isoformat()
+        elif lists and isinstance(v, list):
+            v = ";".join(map(str, v))
+        out.append(v)
+    return out
 
 
 def _print_table(columns, rows, limit=200):
-    text = [[("" if v is None else str(v)) for v in _plain(row)] for row in rows[:limit]]
+    text = [[("" if v is None else str(v)) for v in _plain(row, lists=True)]
+            for row in rows[:limit]]
     widths = [max([len(c)] + [len(r[i]) for r in text]) for i, c in enumerate(columns)]
     print("  ".join(c.ljust(w) for c, w in zip(columns, widths)))
     print("  ".join("-" * w for w in widths))

@@ -9,8 +9,9 @@ take precedence over a shipped site of the same id. Keys (see the shipped
 and ``longitude_deg``; ``[station] names`` (how weather sources name the site's
 station, used to route multi-station files); ``[[cameras]]`` with ``id``;
 ``[thresholds]`` (the conditions of the paper, with units in the key names); optional
-``[columns.weather]`` / ``[columns.traffic]`` (canonical name = source column) and
-``[units.weather]`` (canonical name = source unit) for the canonical CSV readers.
+``[columns.weather]`` (canonical name = source column) and ``[units.weather]``
+(canonical name = source unit), which let the canonical weather reader take the
+site's own CSV layout (see ``ingest.canonical_weather``).
 """
 
 import dataclasses

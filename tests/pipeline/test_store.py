@@ -94,3 +94,20 @@ def test_query_sql_error_is_one_line(db):
     with pytest.raises(store.StoreError, match="SQL error") as info:
         store.query(db, "SELEC 1")
     assert "\n" not in str(info.value)
+
+
+def test_load_refuses_rows_that_repeat_a_key(db):
+    """A frame repeating a natural key is refused whole, so keys stay unique."""
+    import pandas as pd
+    frame = pd.DataFrame({
+        "site_id": ["s", "s"], "source": ["x", "x"],
+        "hour_start": pd.to_datetime(["2016-01-19T00:00Z"] * 2), "vehicles": [1.0, 2.0],
+        "qc_flags": [[], []], "ingest_run_id": ["r", "r"]})
+    run = {"ingest_run_id": "r", "started_at": pd.Timestamp.now(tz="UTC").to_pydatetime(),
+           "kind": "traffic_hourly", "source_path": "/x.csv", "format": "canonical",
+           "site_id": "s", "source_sha256": "0", "accepted": 2, "flagged": 0,
+           "rejected": 0}
+    with store.writer(db) as con:
+        with pytest.raises(store.StoreError, match="natural key"):
+            store.load(con, "traffic_hourly", frame, run, [])
+        assert con.execute("SELECT count(*) FROM ingest_runs").fetchone()[0] == 0

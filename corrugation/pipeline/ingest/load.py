@@ -13,7 +13,7 @@ import pathlib
 import pandas as pd
 
 from corrugation.pipeline import qc, store
-from corrugation.pipeline.ingest import formats
+from corrugation.pipeline.ingest import canonical_weather, formats
 from corrugation.pipeline.ingest.records import FormatError
 
 #: Natural key (besides site and source) and compared values, per kind.
@@ -89,10 +89,15 @@ def local_dates(instants, timezone):
     return shifted.dt.tz_convert(timezone).dt.tz_localize(None).dt.normalize()
 
 
-def _route(frame, site, sites, rejections):
+def _route(frame, site, sites, rejections, notes):
     """Site of each row: the asked site for a one-station file, else by station name."""
     stations = [s for s in frame["station"].unique()]
     if len(stations) <= 1:
+        station = stations[0] if stations else ""
+        if station and site.station_names and station not in site.station_names:
+            notes.append(f"station {station!r} is not among site {site.id}'s station "
+                         f"names ({', '.join(site.station_names)}): loaded into {site.id} "
+                         f"as asked")
         return pd.Series(site.id, index=frame.index)
     by_name = {}
     for other in sites.values():
@@ -128,8 +133,12 @@ def _quality_control(kind, frame, now):
 
 
 def _read(path, kind, format_name, site, camera_id):
+    mapping = site.columns.get("weather") if kind == "weather" else None
     if format_name:
         fmt = formats.find_format(kind, format_name)
+    elif mapping and canonical_weather.sniff_canonical_weather(path, mapping):
+        # The site maps another layout onto the canonical columns: try that first.
+        fmt = formats.find_format(kind, "canonical")
     else:
         fmt = formats.detect_format(kind, path)
         if fmt is None:
@@ -139,9 +148,9 @@ def _read(path, kind, format_name, site, camera_id):
     kwargs = {"timezone": site.timezone}
     if fmt.kind == "photos":
         kwargs["camera_id"] = camera_id
-    elif fmt.name == "canonical" and site.columns.get(kind):
-        kwargs["columns"] = site.columns[kind]
-        kwargs["units"] = site.units.get(kind)
+    elif fmt.name == "canonical" and mapping:
+        kwargs["columns"] = mapping
+        kwargs["units"] = site.units.get("weather")
     return fmt, fmt.read(path, **kwargs)
 
 
@@ -201,7 +210,7 @@ def ingest_path(db_path, kind, path, site, sites, *, format_name=None, camera_id
     frame = result.frame.reset_index(drop=True)
     if result.kind == "photos":
         frame = frame.assign(station="")
-    routed = _route(frame, site, sites, rejections)
+    routed = _route(frame, site, sites, rejections, report.notes)
     known = routed.notna().to_numpy()
     frame = frame.assign(site_id=routed.to_numpy())
     if not known.all():

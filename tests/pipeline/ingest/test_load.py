@@ -203,10 +203,11 @@ def test_jma_variants_give_one_series_in_the_history(env, shared_data):
                             "weather_hourly WHERE site_id = 'asahikawa' "
                             "ORDER BY 1").fetchall()
         sources = con.execute("SELECT DISTINCT source FROM weather_hourly_obs").fetchall()
+        stored = con.execute("SELECT count(*) FROM weather_hourly_obs").fetchone()[0]
         deepest = con.execute("SELECT max(snow_depth_cm) FROM weather_daily WHERE "
                               "site_id = 'asahikawa' AND origin = 'hourly'").fetchone()[0]
     assert after == before and len(after) == 5112
-    assert sources == [("jma:旭川",)]
+    assert sources == [("jma:旭川",)] and stored == 5112  # replaced, not appended
     assert deepest == 109.0
 
 
@@ -249,3 +250,21 @@ def test_wrong_encoding_is_one_line(env, tmp_path):
     report = ingest(env, path, format_name="canonical")
     assert "sjis.csv" in report.error and "utf-8" in report.error
     assert "\n" not in report.error
+
+
+def test_site_column_mapping_is_detected(env, tmp_path):
+    """A site's [columns.weather] lets its own CSV layout load without --format."""
+    home, db, _ = env
+    sites.add_site(home, "own-station", "Europe/Oslo")
+    config = home / "sites" / "own-station.toml"
+    config.write_text(config.read_text() + '\n[columns.weather]\nobserved_at = "Tid"\n'
+                      'air_temp_c = "Temp_F"\n[units.weather]\nair_temp_c = "degF"\n')
+    known = sites.list_sites(home)
+    path = tmp_path / "station.csv"
+    path.write_text("Tid,Temp_F\n2016-01-19 00:00,32\n2016-01-19 01:00,30.2\n")
+    report = load.ingest_path(db, "weather", path, known["own-station"], known)
+    assert report.format == "canonical" and report.accepted == 2
+    with store.reader(db) as con:
+        temps = [r[0] for r in con.execute("SELECT air_temp_c FROM weather_hourly "
+                                           "ORDER BY observed_at").fetchall()]
+    assert temps == pytest.approx([0.0, -1.0])
