@@ -258,6 +258,13 @@ def cmd_analyze_profile(args):
     return 0
 
 
+def _figure_arguments(parser):
+    parser.add_argument("--output-dir", default="reports", metavar="DIR",
+                        help="where figures go (default reports)")
+    parser.add_argument("--no-figures", action="store_true", help="skip the figures")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
 def _home_arguments(parser):
     parser.add_argument("--home", metavar="DIR",
                         help="data home (default $CORRUGATION_HOME, else "
@@ -409,10 +416,7 @@ def build_parser():
                          "with its fits; writes Figs. 12-14 into the output directory.")
     rep.add_argument("--seeds", type=int, default=5,
                      help="seeds of the initial noise per point (default 5)")
-    rep.add_argument("--output-dir", default="reports", metavar="DIR",
-                     help="where the figures go (default reports)")
-    rep.add_argument("--no-figures", action="store_true", help="skip the figures")
-    rep.add_argument("--json", action="store_true", help="print one JSON object")
+    _figure_arguments(rep)
     rep.set_defaults(handler=cmd_reproduce)
 
     ana = sub.add_parser("analyze-profile", help="wave number and growth of a rig record",
@@ -434,10 +438,7 @@ def build_parser():
     ana.add_argument("--compare-simulation", action="store_true",
                      help="also simulate the same settings and overlay (Fig. 11)")
     _oscillator_arguments(ana)
-    ana.add_argument("--output-dir", default="reports", metavar="DIR",
-                     help="where the figure goes (default reports)")
-    ana.add_argument("--no-figures", action="store_true", help="skip the figure")
-    ana.add_argument("--json", action="store_true", help="print one JSON object")
+    _figure_arguments(ana)
     ana.set_defaults(handler=cmd_analyze_profile)
 
     ing = sub.add_parser("ingest", help="load weather, traffic or photos into the history",
