@@ -81,11 +81,23 @@ def apply_flags(frame, *found):
     return frame
 
 
-def _positions(frame, ordered, mask):
-    """A mask over ``frame``'s rows from a mask over the same rows reordered."""
-    hit = np.zeros(len(frame), dtype=bool)
-    hit[frame.index.get_indexer(ordered.index[mask])] = True
+def _series_order(frame, time_column, group):
+    """Rows sorted by series then time, as positions, with the sorted series codes
+    and instants [ns]; one numpy sort serves every check of a frame's series."""
+    codes = pd.factorize(frame[group])[0]
+    times = pd.DatetimeIndex(frame[time_column]).as_unit("ns").asi8
+    order = np.lexsort((times, codes))
+    return order, codes[order], times[order]
+
+
+def _unsorted(order, mask):
+    """A mask over the rows in frame order from a mask over them in sorted order."""
+    hit = np.zeros(len(order), dtype=bool)
+    hit[order[mask]] = True
     return hit
+
+
+HOUR_NS = 3_600_000_000_000
 
 
 def deduplicate(frame, key, values):
@@ -182,20 +194,22 @@ def check_step(frame, time_column, steps=None, group="station"):
     """
     steps = STEPS if steps is None else steps
     found = {}
-    ordered = frame.sort_values([group, time_column], kind="stable")
-    hour = pd.Timedelta(hours=1)
-    consecutive = ((ordered[time_column].diff() == hour)
-                   & (ordered[group] == ordered[group].shift())).to_numpy()
-    two_hours = ((ordered[time_column].diff(2) == 2 * hour)
-                 & (ordered[group] == ordered[group].shift(2))).to_numpy()
+    order, codes, times = _series_order(frame, time_column, group)
+    consecutive = np.zeros(len(order), dtype=bool)
+    consecutive[1:] = (np.diff(times) == HOUR_NS) & (codes[1:] == codes[:-1])
+    two_hours = np.zeros(len(order), dtype=bool)
+    two_hours[2:] = (times[2:] - times[:-2] == 2 * HOUR_NS) & (codes[2:] == codes[:-2])
     for column, limit in steps.items():
         if column in frame:
-            v = ordered[column]
-            jumped = consecutive & (v.diff().abs().to_numpy() > limit)
-            returned = (np.roll(jumped, 1) & two_hours
-                        & (v.diff(2).abs().to_numpy() <= limit))
+            v = frame[column].to_numpy(dtype=float)[order]
+            jump = np.zeros(len(order), dtype=bool)
+            jump[1:] = np.abs(np.diff(v)) > limit
+            jumped = consecutive & jump
+            back = np.zeros(len(order), dtype=bool)
+            back[2:] = np.abs(v[2:] - v[:-2]) <= limit
+            returned = np.roll(jumped, 1) & two_hours & back
             returned[0] = False
-            found[f"step:{column}"] = _positions(frame, ordered, jumped & ~returned)
+            found[f"step:{column}"] = _unsorted(order, jumped & ~returned)
     return found
 
 
@@ -219,22 +233,21 @@ def check_persistence(frame, time_column, hours=None, group="station"):
     """
     hours = PERSISTENCE_HOURS if hours is None else hours
     found = {}
-    ordered = frame.sort_values([group, time_column], kind="stable")
+    order, codes, times = _series_order(frame, time_column, group)
+    next_hour = np.zeros(len(order), dtype=bool)
+    next_hour[1:] = (np.diff(times) == HOUR_NS) & (codes[1:] == codes[:-1])
     for column, limit in hours.items():
         if column not in frame:
             continue
-        v = ordered[column].to_numpy(dtype=float)
-        t = ordered[time_column]
-        same_series = (ordered[group] == ordered[group].shift()).to_numpy()
-        next_hour = (t.diff() == pd.Timedelta(hours=1)).to_numpy()
-        unchanged = same_series & next_hour & (v == np.roll(v, 1))
-        unchanged[0] = False
+        v = frame[column].to_numpy(dtype=float)[order]
+        unchanged = next_hour.copy()
+        unchanged[1:] &= v[1:] == v[:-1]
         run_id = np.cumsum(~unchanged)
-        run_length = pd.Series(run_id).map(pd.Series(run_id).value_counts()).to_numpy()
+        run_length = np.bincount(run_id)[run_id]
         stuck = (run_length >= limit) & ~np.isnan(v)
         if column == "vehicles":
             stuck &= v != 0
-        found[f"persistence:{column}"] = _positions(frame, ordered, stuck)
+        found[f"persistence:{column}"] = _unsorted(order, stuck)
     return found
 
 
@@ -245,7 +258,9 @@ def check_order(frame, time_column, group="station"):
     earlier = by_line.groupby(group, sort=False)[time_column].cummax().shift()
     same = by_line[group] == by_line[group].shift()
     bad = (same & (by_line[time_column] < earlier)).to_numpy()
-    return {"out_of_order": _positions(frame, by_line, bad)}
+    hit = np.zeros(len(frame), dtype=bool)
+    hit[frame.index.get_indexer(by_line.index[bad])] = True
+    return {"out_of_order": hit}
 
 
 def check_future(frame, time_column, now):

@@ -147,6 +147,11 @@ TABLES = {
 }
 
 
+#: Joins a row's QC flags on their way into DuckDB (the ASCII unit separator, which
+#: no flag contains).
+FLAG_SEPARATOR = "\x1f"
+
+
 class StoreError(ValueError):
     """A problem with the history database or a query, reported in one line."""
 
@@ -291,12 +296,20 @@ def load(con, kind, frame, run, rejections):
         raise StoreError(f"{run['source_path']}: rows repeat a natural key "
                          f"({', '.join(key)}) after QC; nothing loaded")
     match = " AND ".join(f"{table}.{k} = incoming.{k}" for k in key)
+    # Flags travel as text and become lists in SQL: converting tens of thousands of
+    # (mostly empty) Python lists costs DuckDB more than splitting a few strings.
+    incoming = frame[list(columns)].assign(qc_flags=[
+        FLAG_SEPARATOR.join(flags) if len(flags) else None for flags in frame["qc_flags"]])
+    selected = ", ".join(
+        f"CASE WHEN qc_flags IS NULL THEN []::VARCHAR[] "
+        f"ELSE string_split(qc_flags, chr({ord(FLAG_SEPARATOR)})) END" if c == "qc_flags"
+        else c for c in columns)
     with transaction(con):
-        con.register("incoming", frame[list(columns)])
+        con.register("incoming", incoming)
         try:
             con.execute(f"DELETE FROM {table} USING incoming WHERE {match}")
             con.execute(f"INSERT INTO {table} ({', '.join(columns)}) "
-                        f"SELECT {', '.join(columns)} FROM incoming")
+                        f"SELECT {selected} FROM incoming")
         finally:
             con.unregister("incoming")
         record_run(con, run, rejections)
