@@ -91,7 +91,7 @@ def local_dates(instants, timezone):
 
 def _route(frame, site, sites, rejections, notes):
     """Site of each row: the asked site for a one-station file, else by station name."""
-    stations = [s for s in frame["station"].unique()]
+    stations = list(frame["station"].unique())
     if len(stations) <= 1:
         station = stations[0] if stations else ""
         if station and site.station_names and station not in site.station_names:
@@ -152,6 +152,27 @@ def _read(path, kind, format_name, site, camera_id):
         kwargs["columns"] = mapping
         kwargs["units"] = site.units.get("weather")
     return fmt, fmt.read(path, **kwargs)
+
+
+def _store_columns(frame, kind, provider, site, sites, camera_id, identifier):
+    """Add what the tables need beyond the canonical frame: source, local date,
+    camera and run id."""
+    # One source name per station, mapped: cheaper than string arithmetic per row.
+    station = frame["station"].fillna("")
+    names = {s: provider + (f":{s}" if s else "") for s in station.unique()}
+    frame["source"] = station.map(names)
+    if kind == "weather_hourly":
+        dates = pd.Series(pd.NaT, index=frame.index, dtype="datetime64[ns]")
+        for site_id, rows in frame.groupby("site_id").groups.items():
+            zone = (sites.get(site_id) or site).timezone
+            dates.loc[rows] = local_dates(frame.loc[rows, "observed_at"], zone)
+        frame["local_date"] = dates
+    if "local_date" in frame:
+        frame["local_date"] = frame["local_date"].dt.date
+    if kind == "photos":
+        frame["camera_id"] = camera_id
+    frame["ingest_run_id"] = identifier
+    return frame
 
 
 def ingest_path(db_path, kind, path, site, sites, *, format_name=None, camera_id=None,
@@ -218,22 +239,9 @@ def ingest_path(db_path, kind, path, site, sites, *, format_name=None, camera_id
     frame, duplicates, qc_notes = _quality_control(result.kind, frame, now)
     rejections += duplicates
     report.notes += qc_notes
-    # One source name per station, mapped: cheaper than string arithmetic per row.
-    names = {s: fmt.provider + (f":{s}" if s else "")
-             for s in frame["station"].fillna("").unique()}
-    frame["source"] = frame["station"].fillna("").map(names)
-    if result.kind == "weather_hourly":
-        dates = pd.Series(pd.NaT, index=frame.index, dtype="datetime64[ns]")
-        for site_id, rows in frame.groupby("site_id").groups.items():
-            zone = (sites.get(site_id) or site).timezone
-            dates.loc[rows] = local_dates(frame.loc[rows, "observed_at"], zone)
-        frame["local_date"] = dates
-    if "local_date" in frame:
-        frame["local_date"] = frame["local_date"].dt.date
-    if result.kind == "photos":
-        frame["camera_id"] = camera_id
     identifier = run_id(result.kind, fmt.name, site.id, camera_id, sha)
-    frame["ingest_run_id"] = identifier
+    frame = _store_columns(frame, result.kind, fmt.provider, site, sites, camera_id,
+                           identifier)
     rejections.sort(key=lambda r: (r[0] is None, r[0] or 0))
     flagged = sum(1 for flags in frame["qc_flags"] if flags)
     report.kind = result.kind
