@@ -12,7 +12,8 @@ Prints, for this machine, now:
 
 Targets (issue 2, 2-core machine, after warm-up): <= 2 ms per run, >= 100x the
 reference kernel, the reproduction sweep (>= 135 runs) in <= 1 s of compute.
-Timings are medians of repeats; the machine is shared, so read the ratios.
+Timings are medians of repeats; the machine is shared, so the kernels are timed in
+interleaved rounds and the ratio is the median of the rounds' ratios.
 """
 
 import os
@@ -71,11 +72,17 @@ def main():
     print(f"  {'case':<26} {'fast [ms]':>10} {'reference [ms]':>15} {'ratio':>8}")
     ratios, fast_times = [], []
     for (name, params), z0 in zip(cases, z0s):
-        fast = median_time(lambda: kernels.simulate_track_fast(z0, params), 51)
-        ref = median_time(lambda: kernels.simulate_track_reference(z0, params), 5)
-        ratios.append(ref / fast)
+        # Interleaved rounds, so both kernels see the same state of a shared machine;
+        # the ratio is the median of the rounds' ratios.
+        rounds = []
+        for _ in range(7):
+            fast = median_time(lambda: kernels.simulate_track_fast(z0, params), 15)
+            ref = median_time(lambda: kernels.simulate_track_reference(z0, params), 1)
+            rounds.append((fast, ref, ref / fast))
+        fast, ref, ratio = (statistics.median(x) for x in zip(*rounds))
+        ratios.append(ratio)
         fast_times.append(fast)
-        print(f"  {name:<26} {fast * 1e3:>10.3f} {ref * 1e3:>15.1f} {ref / fast:>7.0f}x")
+        print(f"  {name:<26} {fast * 1e3:>10.3f} {ref * 1e3:>15.1f} {ratio:>7.0f}x")
     print(f"  slowest fast run {max(fast_times) * 1e3:.3f} ms: "
           f"{verdict(max(fast_times) <= 2e-3)} (<= 2 ms)")
     print(f"  smallest ratio {min(ratios):.0f}x: {verdict(min(ratios) >= 100)} (>= 100x)")

@@ -126,6 +126,7 @@ def _track_loop(z, steps, mass, spring, damping, force_coef, deform_coef,
     cells = z.size
     history = np.empty((steps // cells, cells))
     impacts = np.zeros(steps // cells, dtype=np.int64)
+    revolution_impacts = 0
     in_contact = False
     keep, back, gain = _coefficients(mass, spring, damping, dt)
     compliance = 1.0 / deform_coef
@@ -144,7 +145,7 @@ def _track_loop(z, steps, mass, spring, damping, force_coef, deform_coef,
             penetration += static_pen
         if penetration > 0.0:
             if not in_contact:
-                impacts[revolution] += 1
+                revolution_impacts += 1
             in_contact = True
             force = force_coef * penetration
             depth = force * compliance
@@ -171,6 +172,8 @@ def _track_loop(z, steps, mass, spring, damping, force_coef, deform_coef,
         cell += 1
         if cell == cells:
             history[revolution] = z
+            impacts[revolution] = revolution_impacts
+            revolution_impacts = 0
             revolution += 1
             cell = 0
     return history, impacts
