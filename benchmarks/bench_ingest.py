@@ -63,7 +63,7 @@ def data_lines(path):
 def make_photos(folder, count, size):
     """JPEGs of about ``size`` bytes with EXIF DateTimeOriginal, like a camera's."""
     rng = np.random.default_rng(0)
-    side = 470
+    side = 505
     pixels = rng.integers(0, 256, (side, side, 3), dtype=np.uint8)
     exif = Image.Exif()
     exif.get_ifd(0x8769)[36867] = "2016:01:19 17:00:00"
