@@ -1,0 +1,1 @@
+"""Computer vision on the time-lapse frames: frame QC, calibration, ripple features."""

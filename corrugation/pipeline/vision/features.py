@@ -1,0 +1,511 @@
+"""Ripple features of a road region: is there washboard corrugation, and how long are the waves?
+
+Washboard corrugation shows in a photo as smooth bright/dark bands ACROSS the road,
+repeating ALONG it at a wavelength of about 0.2-1.5 m. :func:`ripple_features`
+measures that on a grey region seen from above or in a roughly rectified view, where
+the travel direction is an image axis (``travel_axis=0``: rows run along the road, the
+default). :func:`ripple_score` turns the features into a number in [0, 1] with a
+transparent heuristic, :func:`looks_like_ripples` into a yes/no.
+
+Preprocessing
+-------------
+Illumination is flattened first: the region is divided by a large Gaussian blur of
+itself (sigma = :data:`FLATTEN_SIGMA_PER_WAVELENGTH` x the longest wavelength of the
+band, a normalised convolution when a mask is given) and 1 is subtracted. A shadow or
+a change of exposure multiplies the snow's brightness, so the division removes a
+brightness gradient, a vehicle's shadow and a uniform brightness scale (all features
+are invariant to it), and the blur is too wide to contain the ripples themselves.
+What the division cannot remove is the hard edge of a shadow: a single one has no
+narrow spectral peak and does not repeat, so the spectral and autocorrelation
+features below reject it.
+
+The along-road spectrum
+-----------------------
+The region is cut into strips along the road, as wide as the band's shortest
+wavelength; each strip is averaged across its width into a profile along
+the road, and the profiles' Hann-windowed, zero-padded power spectra are averaged.
+Averaging across a narrow strip keeps the snow's grain out of the profile while a
+crest slanted by up to about 15 degrees stays in phase over the strip; averaging
+power rather than profiles keeps such a slanted ripple (whose phase drifts across the
+road) instead of cancelling it. From that spectrum ``P(f)`` [px^2, f in cycles/px]:
+
+``wavelength_px``, ``wavelength_m``
+    1 / the frequency of the highest ``P`` in the corrugation band, refined by a
+    parabola through the log power at the peak; metres only with ``pixel_size_m``.
+    It is the period along the road: wavelength / cos(slant) for slanted crests.
+``band_energy``
+    Share of the spectral energy (DC excluded) that lies in the band. Flattening has
+    already removed the illumination, so this mostly tells a region whose texture is
+    at corrugation scales from one dominated by fine grain; a weak cue.
+``peak_to_background``
+    ``P`` at the peak over the median of ``P`` within an octave of it (f0/2 to 2 f0),
+    the Hann main lobe (+-2 bins) excluded. A ripple train gives a peak as narrow as
+    the window allows, tens to thousands of times its surroundings; random snow, gravel
+    or grass give a few; a single dark band (a vehicle's or pole's shadow across the
+    road) gives a hump as wide as the octave, so the ratio stays low as well.
+``autocorrelation``
+    Height of the profiles' normalised autocorrelation (Wiener-Khinchin from ``P``,
+    corrected for the window) at its highest point within +-25 % of the dominant
+    lag: near 1 for a regular ripple train, near 0 for random texture and for a single
+    shadow band, which does not repeat.
+``harmonicity``
+    Energy in windows around the 2nd and 3rd harmonics of the peak relative to the
+    energy in the window around the peak (window half-width: the main lobe plus
+    :data:`HARMONIC_SPREAD` x k x f0, so smeared harmonics of an irregular pattern are
+    caught too). Snow ripples are smooth, near sinusoidal: below about 0.1 (0.4 for a
+    saw-tooth). Thin sharp lines (mortar joints, lane markings, tiles' grout) put as
+    much energy in the harmonics as in the peak or more: 1.2 for the rotated brick,
+    1.8 for 3-px lines. Random texture also reads high (its energy is spread
+    everywhere), which is consistent with "not ripples".
+    Harmonics above 0.5 cycle/px are not counted; 0 when none is measurable.
+``ripple_count``
+    Region length along the road / wavelength: fewer than about 3 waves is no train.
+
+The 2-D spectrum
+----------------
+The flattened region (Hann x Hann window) is Fourier transformed and its power is
+read in the annulus of the corrugation band. This is the summed energy of a bank of
+Gabor filters tuned to every wavelength and direction of the band, without filtering
+the image many times.
+
+``orientation_ratio``
+    Energy of wave vectors within :data:`ALONG_SECTOR_DEG` of the travel axis (crests
+    ACROSS the road, as ripples are) over the energy within the same angle of the
+    cross axis (crests ALONG the road: tyre tracks, ruts, a windrow's edge). Isotropic
+    snow, gravel and grass give about 1, ripples several, tyre tracks about 0.1.
+``cross_periodicity``
+    Periodicity in any other direction than the dominant one: the 2-D power is
+    whitened (divided by the geometric mean of its ring of equal wavelength) and
+    smoothed over 3 x 3 bins; the dominant peak is the highest one within
+    :data:`ALONG_SECTOR_DEG` of the travel axis, and the value is the highest whitened
+    level outside a cone of :data:`DOMINANT_CONE_DEG` (and outside the window's main
+    lobe) around the line through that peak, where its harmonics lie. A ripple field,
+    straight or slanted, has all its energy on that line, so the value is the noise
+    level (6-9); a brick wall or tiles are periodic in two directions, and the
+    staggered joints put strong peaks off that line (46 for the rotated brick, 575 as
+    is). Regular tyre tracks also read high: periodic across the road.
+``wave_angle_deg``
+    Angle of the dominant 2-D peak's wave vector from the travel axis [deg]: the crests'
+    slant from the across-road direction.
+
+Measured values
+---------------
+480 x 640 regions, default band (9.6-160 px); synthetic cases as in the tests
+(sinusoidal bands of amplitude 14 on a mean of 150, snow blobs of std 8 and grain of
+std 6, a 0.6-1.3 brightness gradient), real textures from scikit-image (512 x 512):
+
+===========================  ======  =====  ======  =====  ====  ======  =====
+case                         p2b     acf    orient  cross  harm  band_E  score
+===========================  ======  =====  ======  =====  ====  ======  =====
+ripples 12-96 px             62-336  0.71   6.4     8.8    <0.1  0.94    1.00
+ripples 150 px               79      0.74   6.2     8.9    0.17  0.68    0.96
+ripples 40 px, 4 % contrast  15      0.34   2.0     8.9    0.33  0.86    0.65
+snow only                    1.5     0.03   1.0     8      1.5   0.79    0
+tyre tracks                  1.5     0.03   0.10    387    1.7   0.79    0
+pole shadow (8 rows)         1.2     -0.02  14      8.4    1.7   0.85    0
+shadow band (60 rows)        4.0     0.03   72      8.1    0.42  0.58    0
+thin lines every 40 px       14      0.75   4.7     8.3    1.8   0.63    0
+smooth tiles (two waves)     74      0.50   6.3     256    0.08  0.95    0
+brick                        3.9     -0.08  0.23    575    0.48  0.56    0
+brick rotated 90 degrees     9.0     0.26   4.3     46     1.2   0.79    0
+gravel                       1.4     0.00   1.2     6.1    1.7   0.82    0
+grass                        1.3     0.04   1.0     6.9    1.7   0.69    0
+===========================  ======  =====  ======  =====  ====  ======  =====
+
+Limits: the travel direction must be within about 15-20 degrees of the given axis; a
+region needs at least :data:`MIN_RIPPLES` waves along it. Regular tyre tracks on a
+corrugated road read as cross periodicity and veto the ripples; a large hard-edged
+shadow over ripples spreads energy in every direction and lowers the orientation
+ratio (frame QC's occlusion check is meant to drop such frames). A zebra crossing is
+a square wave across the road (weak harmonics: 1/9) and reads as ripples: mask it
+out. The score is a transparent stand-in for a classifier trained on labelled frames.
+"""
+
+import math
+
+import cv2
+import numpy as np
+
+#: Default band in pixels when uncalibrated, as fractions of the region's length
+#: along the road: from 1/50 (shorter waves are a few pixels in a typical 480-row
+#: region, at the noise scale) to 1/3 (at least 3 waves must fit in the region).
+BAND_FRACTION_OF_LENGTH = (1.0 / 50.0, 1.0 / 3.0)
+#: The band never goes below this wavelength [px]: shorter is grain and aliasing.
+MIN_WAVELENGTH_PX = 4.0
+#: The band never goes above region length / this: fewer waves are no train.
+MIN_RIPPLES = 2.0
+#: Smallest region side [px]: enough for a few of the shortest waves.
+MIN_REGION_PX = 32
+#: Illumination blur sigma as a multiple of the band's longest wavelength: a
+#: sinusoid of that wavelength keeps exp(-2 pi^2 0.5^2) = 0.7 % in the blur, so the
+#: blur holds the lighting and not the ripples.
+FLATTEN_SIGMA_PER_WAVELENGTH = 0.5
+#: The profile FFT is zero-padded to this multiple of the region length (then to a
+#: power of 2) so the parabolic peak refinement is accurate to well under 1 %.
+PADDING_FACTOR = 8
+#: Half-angle of the "along" and "across" sectors of the 2-D spectrum [deg].
+ALONG_SECTOR_DEG = 30.0
+#: Half-angle of the cone around the dominant direction left out of the cross
+#: periodicity [deg]: the spread of a slightly curved or fanned ripple field.
+DOMINANT_CONE_DEG = 15.0
+#: Half-width of the Hann window's main lobe [bins of 1/length].
+MAIN_LOBE_BINS = 2.0
+#: Relative spread of the k-th harmonic window (k x this x f0 on each side).
+HARMONIC_SPREAD = 0.05
+#: Ratio of successive ring radii when whitening the 2-D spectrum.
+RING_RATIO = 1.1
+
+#: Score terms: feature -> (low, high, weight, kind). A "cue" term rises linearly from
+#: 0 at ``low`` to 1 at ``high``; a "veto" term falls from 1 at ``low`` to 0 at
+#: ``high``; the features in :data:`LOG_FEATURES` are compared in log10. The score is
+#: the weighted geometric mean of the terms (weights sum to 1), so one cue at 0 or one
+#: full veto gives 0: every piece of evidence must be there, and the weights say how
+#: much a partial one costs. The limits sit between the values measured on 480 x 640
+#: regions (default band; the numbers in the module docstring's table):
+#:
+#: - peak_to_background 5 -> 30: random texture 1.3-1.7, brick 4-9, ripples 60-340
+#:   (15 for faint ripples of 4 % contrast);
+#: - autocorrelation 0.15 -> 0.45: random texture and shadow bands below 0.05, rotated
+#:   brick 0.26, ripples 0.71-0.73;
+#: - orientation_ratio 1.5 -> 4: isotropic texture 0.8-1.2, ripples 6-7;
+#: - band_energy 0.3 -> 0.6 and ripple_count 2.5 -> 4: weak cues, low weights;
+#: - harmonicity veto 0.5 -> 1: sinusoids below 0.1, a saw-tooth 0.4, thin lines 1.8,
+#:   rotated brick 1.2;
+#: - cross_periodicity veto 15 -> 40: ripples and random texture 6-9, brick 46-575.
+SCORE_TERMS = {
+    "peak_to_background": (5.0, 30.0, 0.20, "cue"),
+    "autocorrelation": (0.15, 0.45, 0.20, "cue"),
+    "orientation_ratio": (1.5, 4.0, 0.20, "cue"),
+    "band_energy": (0.3, 0.6, 0.05, "cue"),
+    "ripple_count": (2.5, 4.0, 0.05, "cue"),
+    "harmonicity": (0.5, 1.0, 0.15, "veto"),
+    "cross_periodicity": (15.0, 40.0, 0.15, "veto"),
+}
+#: Features whose score terms are compared on a log10 scale.
+LOG_FEATURES = ("peak_to_background", "orientation_ratio", "cross_periodicity")
+
+
+def ripple_features(gray, *, pixel_size_m=None, band_m=(0.2, 1.5), band_px=None,
+                    travel_axis=0, mask=None):
+    """Measure washboard-ripple features of a road region.
+
+    Parameters
+    ----------
+    gray : numpy.ndarray
+        The region, 2-D grey (uint8, uint16 or float), rectified so that the travel
+        direction is ``travel_axis``.
+    pixel_size_m : float, optional
+        Ground size of one pixel along the road [m/px]. Without it the features are
+        in pixels and ``wavelength_m`` is None.
+    band_m : tuple of float
+        Corrugation band (shortest, longest wavelength) [m]; used with ``pixel_size_m``.
+    band_px : tuple of float, optional
+        Corrugation band [px] when uncalibrated. Default: 1/50 to 1/3 of the region's
+        length along the road (:data:`BAND_FRACTION_OF_LENGTH`), at least
+        :data:`MIN_WAVELENGTH_PX`.
+    travel_axis : {0, 1}
+        Image axis along the road: 0 (rows run along the road) or 1 (columns do).
+    mask : numpy.ndarray, optional
+        Road pixels (non-zero) of the region, same shape as ``gray``; the features are
+        computed on its bounding box with the other pixels given no weight.
+
+    Returns
+    -------
+    dict
+        ``band_energy``, ``peak_to_background``, ``wavelength_px`` [px],
+        ``wavelength_m`` [m] or None, ``autocorrelation``, ``orientation_ratio``,
+        ``cross_periodicity``, ``harmonicity``, ``ripple_count``, ``wave_angle_deg``
+        [deg], ``band_px`` (the band used [px]) and ``length_px`` (the region's
+        length along the road [px]); see the module docstring.
+
+    Raises
+    ------
+    ValueError
+        On a bad shape, axis, band or mask, or a region too short for the band.
+    """
+    image, weight = _region(gray, mask, travel_axis)
+    n_rows, n_cols = image.shape
+    lam_lo, lam_hi = _band(n_rows, pixel_size_m, band_m, band_px)
+    flat = _flatten(image, weight, FLATTEN_SIGMA_PER_WAVELENGTH * lam_hi)
+
+    along = _along_road(flat, weight, lam_lo, lam_hi)
+    plane = _plane(flat, weight, lam_lo, lam_hi)
+    wavelength = along["wavelength_px"]
+    return {
+        "band_energy": along["band_energy"],
+        "peak_to_background": along["peak_to_background"],
+        "wavelength_px": wavelength,
+        "wavelength_m": None if pixel_size_m is None else wavelength * pixel_size_m,
+        "autocorrelation": along["autocorrelation"],
+        "orientation_ratio": plane["orientation_ratio"],
+        "cross_periodicity": plane["cross_periodicity"],
+        "harmonicity": along["harmonicity"],
+        "ripple_count": n_rows / wavelength,
+        "wave_angle_deg": plane["wave_angle_deg"],
+        "band_px": (lam_lo, lam_hi),
+        "length_px": n_rows,
+    }
+
+
+def ripple_score(features, terms=None):
+    """Combine ripple features into a score: 1 is surely ripples, 0 surely not.
+
+    Parameters
+    ----------
+    features : dict
+        The result of :func:`ripple_features`.
+    terms : dict, optional
+        Score terms, feature -> (low, high, weight, "cue" or "veto"); default
+        :data:`SCORE_TERMS` (its docstring gives the rule).
+
+    Returns
+    -------
+    float
+        The weighted geometric mean of the terms, in [0, 1].
+    """
+    terms = SCORE_TERMS if terms is None else terms
+    total_weight = sum(weight for _, _, weight, _ in terms.values())
+    log_score = 0.0
+    for name, (low, high, weight, kind) in terms.items():
+        value = features[name]
+        if name in LOG_FEATURES:
+            value, low, high = (math.log10(max(v, 1e-12)) for v in (value, low, high))
+        term = min(max((value - low) / (high - low), 0.0), 1.0)
+        if kind == "veto":
+            term = 1.0 - term
+        if term == 0.0:
+            return 0.0
+        log_score += weight * math.log(term)
+    return math.exp(log_score / total_weight)
+
+
+def looks_like_ripples(features, threshold=0.5):
+    """Whether the features look like washboard ripples.
+
+    Parameters
+    ----------
+    features : dict
+        The result of :func:`ripple_features`.
+    threshold : float
+        Lowest :func:`ripple_score` taken as ripples.
+
+    Returns
+    -------
+    bool
+    """
+    return ripple_score(features) >= threshold
+
+
+def _region(gray, mask, travel_axis):
+    """The region as float32 with rows along the road, cropped to the mask, and its weights."""
+    image = np.asarray(gray)
+    if image.ndim != 2:
+        raise ValueError(f"gray must be a 2-D grey image, got shape {image.shape}"
+                         " (convert BGR with cv2.cvtColor first)")
+    if travel_axis not in (0, 1):
+        raise ValueError(f"travel_axis must be 0 or 1, got {travel_axis!r}")
+    if mask is None:
+        weight = np.ones(image.shape, np.float32)
+    else:
+        mask = np.asarray(mask)
+        if mask.shape != image.shape:
+            raise ValueError(f"mask shape {mask.shape} differs from the image's {image.shape}")
+        weight = (mask != 0).astype(np.float32)
+        if not weight.any():
+            raise ValueError("mask selects no pixel")
+    image = image.astype(np.float32)
+    if travel_axis == 1:
+        image, weight = image.T, weight.T
+    rows = np.flatnonzero(weight.any(axis=1))
+    cols = np.flatnonzero(weight.any(axis=0))
+    box = np.s_[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+    image, weight = np.ascontiguousarray(image[box]), np.ascontiguousarray(weight[box])
+    if min(image.shape) < MIN_REGION_PX:
+        raise ValueError(f"the region ({image.shape[0]} x {image.shape[1]} px along x across"
+                         f" the road) is smaller than {MIN_REGION_PX} px")
+    return image, weight
+
+
+def _band(n_rows, pixel_size_m, band_m, band_px):
+    """The corrugation band (shortest, longest wavelength) [px], clipped to the region."""
+    if pixel_size_m is not None:
+        if band_px is not None:
+            raise ValueError("give band_m with pixel_size_m, or band_px without it, not both")
+        if pixel_size_m <= 0:
+            raise ValueError(f"pixel_size_m must be positive, got {pixel_size_m}")
+        lam_lo, lam_hi = band_m[0] / pixel_size_m, band_m[1] / pixel_size_m
+    elif band_px is not None:
+        lam_lo, lam_hi = band_px
+    else:
+        lam_lo = max(MIN_WAVELENGTH_PX, BAND_FRACTION_OF_LENGTH[0] * n_rows)
+        lam_hi = BAND_FRACTION_OF_LENGTH[1] * n_rows
+    lam_lo = max(float(lam_lo), MIN_WAVELENGTH_PX)
+    lam_hi = min(float(lam_hi), n_rows / MIN_RIPPLES)
+    if not lam_lo < lam_hi:
+        raise ValueError(f"the band [{lam_lo:.1f}, {lam_hi:.1f}] px is empty for a region"
+                         f" {n_rows} px long (it needs {MIN_RIPPLES:g} waves of at least"
+                         f" {MIN_WAVELENGTH_PX:g} px)")
+    return lam_lo, lam_hi
+
+
+def _smooth_large(image, sigma):
+    """Gaussian blur of a large sigma [px], computed on a downsampled copy for speed.
+
+    Downsampling by sigma/6 keeps the blur at 6 coarse pixels, which removes what the
+    area averaging aliases; the result is interpolated back to full size.
+    """
+    factor = max(1, int(sigma / 6.0))
+    n_rows, n_cols = image.shape
+    small = cv2.resize(image, (max(1, round(n_cols / factor)), max(1, round(n_rows / factor))),
+                       interpolation=cv2.INTER_AREA)
+    small = cv2.GaussianBlur(small, (0, 0), sigma / factor, borderType=cv2.BORDER_REFLECT)
+    return cv2.resize(small, (n_cols, n_rows), interpolation=cv2.INTER_LINEAR)
+
+
+def _flatten(image, weight, sigma):
+    """Relative brightness ``image / illumination - 1`` (0 off the mask), sigma [px]."""
+    if weight.all():
+        illumination = _smooth_large(image, sigma)
+    else:
+        # Normalised convolution: off-mask pixels neither count nor darken the blur.
+        illumination = _smooth_large(image * weight, sigma) / np.maximum(
+            _smooth_large(weight, sigma), 1e-6)
+    # A floor proportional to the mean keeps the division finite on black pixels
+    # without breaking the invariance to a brightness scale.
+    floor = 1e-3 * float(image[weight > 0].mean())
+    return (image / np.maximum(illumination, max(floor, 1e-12)) - 1.0) * weight
+
+
+def _along_road(flat, weight, lam_lo, lam_hi):
+    """Features of the strip profiles' mean power spectrum (see the module docstring)."""
+    n_rows, n_cols = flat.shape
+    strip = min(n_cols, max(1, round(lam_lo)))
+    n_strips = n_cols // strip
+    used = n_strips * strip
+    sums = flat[:, :used].reshape(n_rows, n_strips, strip).sum(axis=2)
+    counts = weight[:, :used].reshape(n_rows, n_strips, strip).sum(axis=2)
+    covered = counts > 0
+    profiles = np.where(covered, sums / np.maximum(counts, 1e-9), 0.0)
+    profiles -= profiles.sum(axis=0) / np.maximum(covered.sum(axis=0), 1)
+    profiles *= covered
+    strip_weight = covered.mean(axis=0)
+
+    window = np.hanning(n_rows).astype(np.float32)
+    nfft = 1 << math.ceil(math.log2(PADDING_FACTOR * n_rows))
+    spectra = np.fft.rfft(profiles.T * window, n=nfft, axis=1)
+    power = (spectra.real ** 2 + spectra.imag ** 2).T @ strip_weight / strip_weight.sum()
+    freqs = np.fft.rfftfreq(nfft)
+    lobe = MAIN_LOBE_BINS / n_rows
+
+    in_band = np.flatnonzero((freqs >= 1.0 / lam_hi) & (freqs <= 1.0 / lam_lo))
+    if in_band.size == 0:
+        raise ValueError(f"the band [{lam_lo:.2f}, {lam_hi:.2f}] px is narrower than the"
+                         " spectral resolution")
+    k0 = in_band[np.argmax(power[in_band])]
+    f0 = freqs[k0]
+    if in_band[0] < k0 < in_band[-1]:
+        left, mid, right = np.log(power[k0 - 1:k0 + 2] + 1e-300)
+        curvature = left - 2.0 * mid + right
+        if curvature < 0:
+            f0 += 0.5 * (left - right) / curvature / nfft
+
+    around = (freqs >= f0 / 2) & (freqs <= 2 * f0) & (np.abs(freqs - f0) > lobe)
+    background = float(np.median(power[around])) if around.any() else 0.0
+
+    def window_energy(k):
+        half_width = lobe + k * HARMONIC_SPREAD * f0
+        return float(power[np.abs(freqs - k * f0) <= half_width].sum()), half_width
+
+    fundamental, _ = window_energy(1)
+    harmonics = 0.0
+    for k in (2, 3):
+        energy, half_width = window_energy(k)
+        if k * f0 + half_width <= 0.5:
+            harmonics += energy
+
+    # Wiener-Khinchin: the autocorrelation of the windowed profiles divided by the
+    # window's own autocorrelation is that of the profiles (Boersma 1993).
+    # Only lags up to half the length are read; the window's own autocorrelation
+    # falls to 0 at the full length.
+    max_lag = n_rows // 2 + 1
+    acf = np.fft.irfft(power, n=nfft)[:max_lag]
+    acf_window = np.fft.irfft(np.abs(np.fft.rfft(window, n=nfft)) ** 2, n=nfft)[:max_lag]
+    acf = acf / acf_window
+    acf = acf / acf[0] if acf[0] > 0 else np.zeros_like(acf)
+    lag = 1.0 / f0
+    near = slice(max(1, math.floor(0.75 * lag)), min(max_lag, math.ceil(1.25 * lag) + 1))
+
+    total = float(power[1:].sum())
+    return {
+        "wavelength_px": float(lag),
+        "band_energy": float(power[in_band].sum()) / total if total > 0 else 0.0,
+        "peak_to_background": float(power[k0]) / background if background > 0 else 0.0,
+        "harmonicity": harmonics / fundamental if fundamental > 0 else 0.0,
+        "autocorrelation": float(acf[near].max()),
+    }
+
+
+def _plane(flat, weight, lam_lo, lam_hi):
+    """Features of the 2-D power spectrum in the band's annulus (see the module docstring)."""
+    n_rows, n_cols = flat.shape
+    window = (np.hanning(n_rows)[:, None] * np.hanning(n_cols)[None, :]).astype(np.float32)
+    # Zero-padding to sizes with small prime factors: a prime side (a mask's bounding
+    # box can have one) makes the DFT several times slower.
+    pad_rows, pad_cols = cv2.getOptimalDFTSize(n_rows), cv2.getOptimalDFTSize(n_cols)
+    padded = np.zeros((pad_rows, pad_cols), np.float32)
+    padded[:n_rows, :n_cols] = flat * weight * window
+    dft = cv2.dft(padded, flags=cv2.DFT_COMPLEX_OUTPUT)
+
+    # Only wave numbers up to the band's top are needed: a block around DC, in
+    # centred order, so the 3 x 3 smoothing sees true neighbours.
+    f_hi, f_lo = 1.0 / lam_lo, 1.0 / lam_hi
+    ky = min((pad_rows - 1) // 2, math.ceil(f_hi * pad_rows))
+    kx = min((pad_cols - 1) // 2, math.ceil(f_hi * pad_cols))
+    iy, ix = np.arange(-ky, ky + 1), np.arange(-kx, kx + 1)
+    block = dft[np.ix_(iy % pad_rows, ix % pad_cols)]
+    power = block[..., 0] ** 2 + block[..., 1] ** 2
+    fy, fx = (iy / pad_rows)[:, None], (ix / pad_cols)[None, :]
+    radius = np.hypot(fx, fy)
+    # Angle of the wave vector from the travel axis, folded to [-90, 90) [deg]:
+    # power at k and -k is the same.
+    angle = (np.degrees(np.arctan2(fx, fy)) + 90.0) % 180.0 - 90.0
+    annulus = (radius >= f_lo) & (radius <= f_hi)
+    along = annulus & (np.abs(angle) <= ALONG_SECTOR_DEG)
+    across = annulus & (np.abs(angle) >= 90.0 - ALONG_SECTOR_DEG)
+    across_energy = float(power[across].sum())
+    orientation = float(power[along].sum()) / across_energy if across_energy > 0 else math.inf
+
+    white = cv2.blur(_whiten(power, radius, annulus, f_lo, f_hi, n_rows, n_cols), (3, 3))
+    candidates = np.flatnonzero(along)
+    peak = candidates[np.argmax(white.ravel()[candidates])]
+    peak_angle = float(angle.ravel()[peak])
+    off_angle = np.abs((angle - peak_angle + 90.0) % 180.0 - 90.0)
+    direction = np.radians(peak_angle)
+    off_line = np.abs(fx * math.cos(direction) - fy * math.sin(direction))
+    lobe = MAIN_LOBE_BINS / min(n_rows, n_cols)
+    elsewhere = annulus & (off_angle > DOMINANT_CONE_DEG) & (off_line > lobe)
+    return {
+        "orientation_ratio": orientation,
+        "cross_periodicity": float(white[elsewhere].max()) if elsewhere.any() else 0.0,
+        "wave_angle_deg": peak_angle,
+    }
+
+
+def _whiten(power, radius, annulus, f_lo, f_hi, n_rows, n_cols):
+    """2-D power over the geometric mean of its ring (0 outside the annulus), float32.
+
+    Rings grow by :data:`RING_RATIO` but are at least 1.5 bins wide so each holds
+    enough bins; the geometric mean (mean log) is hardly moved by a few peaks.
+    """
+    step = 1.5 / min(n_rows, n_cols)
+    edges = [f_lo]
+    while edges[-1] < f_hi:
+        edges.append(max(edges[-1] * RING_RATIO, edges[-1] + step))
+    ring = np.searchsorted(edges, radius[annulus], side="right") - 1
+    log_power = np.log(power[annulus] + 1e-30)
+    n_rings = len(edges)
+    mean_log = (np.bincount(ring, weights=log_power, minlength=n_rings)
+                / np.maximum(np.bincount(ring, minlength=n_rings), 1))
+    white = np.zeros(power.shape, np.float32)
+    white[annulus] = np.exp(log_power - mean_log[ring])
+    return white
