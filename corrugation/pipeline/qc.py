@@ -82,12 +82,16 @@ def apply_flags(frame, *found):
 
 
 def _series_order(frame, time_column, group):
-    """Rows sorted by series then time, as positions, with the sorted series codes
-    and instants [ns]; one numpy sort serves every check of a frame's series."""
+    """Rows sorted by series then time: their positions, the sorted series codes and
+    instants [ns], and whether each sorted row is the hour after the one before it
+    in the same series."""
     codes = pd.factorize(frame[group])[0]
     times = pd.DatetimeIndex(frame[time_column]).as_unit("ns").asi8
     order = np.lexsort((times, codes))
-    return order, codes[order], times[order]
+    codes, times = codes[order], times[order]
+    next_hour = np.zeros(len(order), dtype=bool)
+    next_hour[1:] = (np.diff(times) == HOUR_NS) & (codes[1:] == codes[:-1])
+    return order, codes, times, next_hour
 
 
 def _unsorted(order, mask):
@@ -194,9 +198,7 @@ def check_step(frame, time_column, steps=None, group="station"):
     """
     steps = STEPS if steps is None else steps
     found = {}
-    order, codes, times = _series_order(frame, time_column, group)
-    consecutive = np.zeros(len(order), dtype=bool)
-    consecutive[1:] = (np.diff(times) == HOUR_NS) & (codes[1:] == codes[:-1])
+    order, codes, times, consecutive = _series_order(frame, time_column, group)
     two_hours = np.zeros(len(order), dtype=bool)
     two_hours[2:] = (times[2:] - times[:-2] == 2 * HOUR_NS) & (codes[2:] == codes[:-2])
     for column, limit in steps.items():
@@ -233,9 +235,7 @@ def check_persistence(frame, time_column, hours=None, group="station"):
     """
     hours = PERSISTENCE_HOURS if hours is None else hours
     found = {}
-    order, codes, times = _series_order(frame, time_column, group)
-    next_hour = np.zeros(len(order), dtype=bool)
-    next_hour[1:] = (np.diff(times) == HOUR_NS) & (codes[1:] == codes[:-1])
+    order, _, _, next_hour = _series_order(frame, time_column, group)
     for column, limit in hours.items():
         if column not in frame:
             continue
