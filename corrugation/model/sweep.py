@@ -1,11 +1,10 @@
 """Parameter sweeps: many lab-track runs on all cores."""
 
-import concurrent.futures
 import itertools
-import os
 
 from corrugation.model.parameters import TrackParameters
 from corrugation.model.track import simulate
+from corrugation.parallel import ordered_map
 
 
 def sweep_parameters(base=None, **axes):
@@ -61,13 +60,4 @@ def run_sweep(parameters, workers=None, progress=None):
     list of dict
         :attr:`TrackSimulation.summary` of each run, in input order.
     """
-    parameters = list(parameters)
-    workers = workers or os.cpu_count() or 1
-    results = [None] * len(parameters)
-    with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(_summarize, p): i for i, p in enumerate(parameters)}
-        for done, future in enumerate(concurrent.futures.as_completed(futures), 1):
-            results[futures[future]] = future.result()
-            if progress is not None:
-                progress(done, len(parameters))
-    return results
+    return ordered_map(_summarize, parameters, workers=workers, progress=progress)
