@@ -33,12 +33,12 @@ the limit (``"too dark: mean luminance 12 < 35"``):
    edges are dense (:data:`OCCLUSION_EDGE_GRADIENT`, :data:`OCCLUSION_EDGE_DENSITY`:
    the outline, windows and wheels of a vehicle the colour of the snow); the blob is
    closed and opened (:data:`OCCLUSION_MORPHOLOGY_PX`) before it is measured, all at
-   the reference size. Limits of this heuristic: a shadow deeper than the brightness
-   limit reads as an occluder, a vehicle of the snow's brightness with few edges (a
-   white van seen from above) is missed, a patch of bare dark asphalt reads as an
-   occluder, and strongly textured pavement (brick, sharp tyre ruts) reads as dense
-   edges. Painted lines narrower than the opening (:data:`OCCLUSION_MORPHOLOGY_PX` at
-   the reference size) are dropped by it.
+   half the reference size (:data:`OCCLUSION_REDUCTION`). Limits of this heuristic:
+   a shadow deeper than the brightness limit reads as an occluder, a vehicle of the
+   snow's brightness with few edges (a white van seen from above) is missed, a patch
+   of bare dark asphalt reads as an occluder, and strongly textured pavement (brick,
+   sharp tyre ruts) reads as dense edges. Painted lines narrower than the opening
+   (:data:`OCCLUSION_MORPHOLOGY_PX`) are dropped by it.
 
 All the measured numbers are reported in ``metrics`` whatever the outcome, so the
 thresholds can be calibrated on a camera's history. The defaults below are starting
@@ -74,10 +74,14 @@ MIN_RMS_CONTRAST = 0.04
 #: luminance) the frame is blurred [grey level^2]. The sharp synthetic road frame of
 #: the tests gives 300, the same blurred by a Gaussian of 1 px 9 and of 2 px 2; the
 #: real scikit-image textures give 190 (brick) to 6,500 (grass) sharp and 13-22 after
-#: a 2-px blur. The limit of 100 often quoted for general photos is too strict for
-#: smooth snow. Sensor noise of standard deviation s alone gives about 20 s^2, so
-#: noisy cameras need a higher limit.
-MIN_LAPLACIAN_VARIANCE = 20.0
+#: a 2-px blur. Rendered snow roads (scenes.py, the training recipe's ranges) are
+#: smoother still: 3.8-26,000 sharp (median about 30; the smooth ones are fresh
+#: snow under flat light), 0.4-2.5 after a 2-px blur. An absolute level cannot part
+#: a smooth sharp road from a blurred textured one, so the limit only catches frames
+#: with almost no fine detail left; the limit of 100 often quoted for general photos
+#: would reject most snow. Sensor noise of standard deviation s alone gives about
+#: 20 s^2, so noisy cameras need a higher limit: calibrate it on a camera's history.
+MIN_LAPLACIAN_VARIANCE = 3.0
 #: Frames larger than this on their long side are reduced to it for the blur and
 #: occlusion checks [px].
 REFERENCE_LONG_SIDE_PX = 640
@@ -87,18 +91,24 @@ REFERENCE_MEAN = 128.0
 #: out: a dark car on snow is 50-90 % darker; snow ripples' shading is 5-20 %.
 OCCLUSION_BRIGHTNESS = 0.40
 #: Gradient of the relative luminance above which an edge is strong [1/px] (after the
-#: blur): a car's outline is about 0.1-0.3; ripples' shading stays below about 0.05.
-OCCLUSION_EDGE_GRADIENT = 0.10
+#: blur, at the occlusion size): a car's outline is about 0.2-0.6; ripples' shading
+#: stays below about 0.1.
+OCCLUSION_EDGE_GRADIENT = 0.20
 #: Share of strong-edge pixels in a window of :data:`OCCLUSION_EDGE_WINDOW_PX` above
 #: which the window is "dense with edges".
 OCCLUSION_EDGE_DENSITY = 0.20
-#: Side of the edge-density window [px], at the reference size.
-OCCLUSION_EDGE_WINDOW_PX = 15
+#: The occlusion check runs on the reference-size frame reduced by this factor: a
+#: blob worth a tenth of the road is tens of pixels across even then, and the check
+#: costs a quarter (it is the slowest of the five). Its sizes below are in pixels of
+#: that reduced frame, and its gradient in 1/px of it.
+OCCLUSION_REDUCTION = 2
+#: Side of the edge-density window [px], at the occlusion size.
+OCCLUSION_EDGE_WINDOW_PX = 7
 #: Sigma of the blur before the occlusion tests, against snow grain [px].
-OCCLUSION_BLUR_PX = 2.0
+OCCLUSION_BLUR_PX = 1.0
 #: Side of the closing (fills a vehicle's uniform panels between its edges) and of the
 #: opening (drops specks and thin painted lines) [px].
-OCCLUSION_MORPHOLOGY_PX = 9
+OCCLUSION_MORPHOLOGY_PX = 5
 #: Above this share of the road region covered by one occluding blob the frame fails.
 MAX_OCCLUDED_FRACTION = 0.10
 #: Default road region: a trapezoid, corners as (x, y) fractions of the frame's width
@@ -178,7 +188,7 @@ def assess_frame(image, road_mask=None, *, min_mean_luminance=MIN_MEAN_LUMINANCE
         Relative difference from the road's median luminance beyond which a pixel
         stands out.
     occlusion_edge_gradient : float
-        Relative luminance gradient of a strong edge [1/px], at the reference size.
+        Relative luminance gradient of a strong edge [1/px], at the occlusion size.
     occlusion_edge_density : float
         Share of strong-edge pixels from which a neighbourhood stands out.
     max_occluded_fraction : float
@@ -207,7 +217,7 @@ def assess_frame(image, road_mask=None, *, min_mean_luminance=MIN_MEAN_LUMINANCE
     small, small_road = _reference_size(luminance, road)
     metrics["laplacian_variance"] = _laplacian_variance(small, small_road)
     metrics["occluded_fraction"] = _occluded_fraction(
-        small, small_road, occlusion_brightness, occlusion_edge_gradient,
+        *_reduce(small, small_road, OCCLUSION_REDUCTION), occlusion_brightness, occlusion_edge_gradient,
         occlusion_edge_density)
     metrics["road_pixels"] = int(small_road.sum())
 
@@ -267,6 +277,17 @@ def _reference_size(luminance, road):
     small_road = cv2.resize(road.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0
     if not small_road.any():
         raise ValueError("the road mask vanishes at the reference size")
+    return small, small_road
+
+
+def _reduce(luminance, road, factor):
+    """Luminance and road mask reduced by an integer factor (area averaging)."""
+    height, width = luminance.shape
+    size = (max(1, width // factor), max(1, height // factor))
+    small = cv2.resize(luminance, size, interpolation=cv2.INTER_AREA)
+    small_road = cv2.resize(road.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0
+    if not small_road.any():
+        return luminance, road
     return small, small_road
 
 

@@ -110,7 +110,7 @@ def test_metrics_are_reported_and_measure_the_road_region():
     (dark_box, {"max_occluded_fraction": 0.9}, None),
     (dark_box, {"occlusion_brightness": 0.9, "occlusion_edge_density": 1.0}, None),
     (dark_box, {"occlusion_brightness": 0.9}, "road occluded"),
-    (fog, {"min_rms_contrast": 0.01}, "blurred"),
+    (fog, {"min_rms_contrast": 0.01, "min_laplacian_variance": 20.0}, "blurred"),
     (overexposed, {"max_saturated_fraction": 1.0}, "low contrast"),
 ], ids=["dark limit", "blur limit up", "blur limit down", "occlusion share",
         "occlusion brightness and edges", "occlusion edges only", "fog then blur",
