@@ -30,8 +30,13 @@ power rather than profiles keeps such a slanted ripple (whose phase drifts acros
 road) instead of cancelling it. From that spectrum ``P(f)`` [px^2, f in cycles/px]:
 
 ``wavelength_px``, ``wavelength_m``
-    1 / the frequency of the highest ``P`` in the corrugation band, refined by a
-    parabola through the log power at the peak; metres only with ``pixel_size_m``.
+    1 / the frequency of the dominant peak: of the local maxima of ``P`` in the
+    corrugation band (the :data:`MAX_PEAK_CANDIDATES` highest), the one standing
+    highest above its background (``peak_to_background`` below), so a narrow ripple
+    peak wins over the broad low-frequency hump of a shadow or an uneven surface;
+    a narrow subharmonic of it as strong is preferred (:data:`SUBHARMONIC_POWER`:
+    thin lines' harmonics stand as high as their fundamental); refined by a parabola through the log power at the peak; metres only with
+    ``pixel_size_m``.
     It is the period along the road: wavelength / cos(slant) for slanted crests.
 ``band_energy``
     Share of the spectral energy (DC excluded) that lies in the band. Flattening has
@@ -143,6 +148,16 @@ FLATTEN_SIGMA_PER_WAVELENGTH = 0.5
 #: The profile FFT is zero-padded to this multiple of the region length (then to a
 #: power of 2) so the parabolic peak refinement is accurate to well under 1 %.
 PADDING_FACTOR = 8
+#: Largest number of spectral local maxima (the strongest) tried as the dominant peak.
+MAX_PEAK_CANDIDATES = 24
+#: A subharmonic (f/2 ... f/MAX_SUBHARMONIC) of the best peak is taken as the
+#: fundamental when it has at least SUBHARMONIC_POWER of the peak's power and stands
+#: at least SUBHARMONIC_RATIO as high above its background: 3-px lines every 40 px
+#: give 1.3 and 0.32 for the fundamental against the 4th harmonic, a shadow's broad
+#: hump under a ripple peak below 0.05 for the ratio.
+SUBHARMONIC_POWER = 0.5
+SUBHARMONIC_RATIO = 0.2
+MAX_SUBHARMONIC = 4
 #: Half-angle of the "along" and "across" sectors of the 2-D spectrum [deg].
 ALONG_SECTOR_DEG = 30.0
 #: Half-angle of the cone around the dominant direction left out of the cross
@@ -401,7 +416,7 @@ def _along_road(flat, weight, lam_lo, lam_hi):
     if in_band.size == 0:
         raise ValueError(f"the band [{lam_lo:.2f}, {lam_hi:.2f}] px is narrower than the"
                          " spectral resolution")
-    k0 = in_band[np.argmax(power[in_band])]
+    k0 = _dominant_peak(power, freqs, in_band, lobe)
     f0 = freqs[k0]
     if in_band[0] < k0 < in_band[-1]:
         left, mid, right = np.log(power[k0 - 1:k0 + 2] + 1e-300)
@@ -409,8 +424,7 @@ def _along_road(flat, weight, lam_lo, lam_hi):
         if curvature < 0:
             f0 += 0.5 * (left - right) / curvature / nfft
 
-    around = (freqs >= f0 / 2) & (freqs <= 2 * f0) & (np.abs(freqs - f0) > lobe)
-    background = float(np.median(power[around])) if around.any() else 0.0
+    background = _octave_background(power, freqs, k0, lobe)
 
     def window_energy(k):
         half_width = lobe + k * HARMONIC_SPREAD * f0
@@ -443,6 +457,49 @@ def _along_road(flat, weight, lam_lo, lam_hi):
         "harmonicity": harmonics / fundamental if fundamental > 0 else 0.0,
         "autocorrelation": float(acf[near].max()),
     }
+
+
+def _octave_background(power, freqs, k, lobe, step=1):
+    """Median power within an octave of bin ``k`` (f/2 to 2f), its main lobe excluded."""
+    f = freqs[k]
+    lo, hi = np.searchsorted(freqs, [f / 2, 2 * f * (1 + 1e-12)])
+    around = np.arange(lo, hi, step)
+    around = around[np.abs(freqs[around] - f) > lobe]
+    return float(np.median(power[around])) if around.size else 0.0
+
+
+def _dominant_peak(power, freqs, in_band, lobe):
+    """Bin of the band's local maximum standing highest above its octave background.
+
+    Picking the highest power instead would pick the broad low-frequency hump of a
+    shadow or an uneven snow surface over a narrow ripple peak that stands hundreds of
+    times above its surroundings. The background is read on every
+    :data:`PADDING_FACTOR`-th bin (the independent ones) to keep the search cheap.
+    """
+    band = power[in_band]
+    interior = np.flatnonzero((band[1:-1] > band[:-2]) & (band[1:-1] >= band[2:])) + 1
+    if interior.size == 0:
+        return int(in_band[np.argmax(band)])
+    candidates = in_band[interior]
+    if candidates.size > MAX_PEAK_CANDIDATES:
+        candidates = candidates[np.argsort(power[candidates])[-MAX_PEAK_CANDIDATES:]]
+    def ratio(k):
+        return power[k] / max(_octave_background(power, freqs, k, lobe, PADDING_FACTOR), 1e-300)
+
+    ratios = [ratio(k) for k in candidates]
+    best = int(np.argmax(ratios))
+    k0, r0 = int(candidates[best]), ratios[best]
+    # Thin sharp lines (joints, markings) put peaks as high as the fundamental's at
+    # its harmonics: the fundamental is the lowest subharmonic of the pick that
+    # stands nearly as high.
+    for m in range(MAX_SUBHARMONIC, 1, -1):
+        near = candidates[np.abs(freqs[candidates] - freqs[k0] / m) <= lobe]
+        if near.size:
+            k = int(near[np.argmax(power[near])])
+            if (power[k] >= SUBHARMONIC_POWER * power[k0]
+                    and ratio(k) >= SUBHARMONIC_RATIO * r0):
+                return k
+    return k0
 
 
 def _plane(flat, weight, lam_lo, lam_hi):
