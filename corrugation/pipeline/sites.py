@@ -7,19 +7,46 @@ take precedence over a shipped site of the same id. Keys (see the shipped
 
 ``id``, ``name``, ``timezone`` (IANA, e.g. "Asia/Tokyo"), optional ``latitude_deg``
 and ``longitude_deg``; ``[station] names`` (how weather sources name the site's
-station, used to route multi-station files); ``[[cameras]]`` with ``id``;
-``[thresholds]`` (the conditions of the paper, with units in the key names); optional
-``[columns.weather]`` (canonical name = source column) and ``[units.weather]``
-(canonical name = source unit), which let the canonical weather reader take the
-site's own CSV layout (see ``ingest.canonical_weather``).
+station, used to route multi-station files); ``[[cameras]]`` with ``id`` and
+optionally ``[cameras.calibration]`` (below); ``[thresholds]`` (the conditions of
+the paper, with units in the key names); optional ``[columns.weather]`` (canonical
+name = source column) and ``[units.weather]`` (canonical name = source unit), which
+let the canonical weather reader take the site's own CSV layout (see
+``ingest.canonical_weather``).
+
+A camera's calibration (``corrugation calibrate`` writes it; see
+``vision.calibration.CameraCalibration``) has five keys, all required; here the
+camera of the default synthetic scene (``vision.scenes``)::
+
+    [[cameras]]
+    id = "gate-north"
+
+    [cameras.calibration]
+    image_size_px = [1280, 960]          # (width, height) of the frames picked on
+    image_points_px = [[379.4, 470.9], [899.6, 470.9], [753.1, 296.7], [525.9, 296.7]]
+    road_points_m = [[-3.5, 14.4], [3.5, 14.4], [3.5, 34.4], [-3.5, 34.4]]
+    road_polygon_px = [[0.0, 921.9], [550.8, 267.1], [728.2, 267.1], [1279.0, 921.9],
+                       [1279.0, 959.0], [0.0, 959.0]]
+    travel_direction = [0.0, 1.0]        # in road coordinates
+
+``image_points_px`` are the (column, row) [px] of four marks on the road and
+``road_points_m`` their road-plane (x, y) [m], in the same order (any planar frame
+in metres); ``road_polygon_px`` outlines the road region to analyse (at least three
+(column, row) [px], below the horizon); ``travel_direction`` is a road-plane vector.
 """
 
 import dataclasses
 import importlib.resources
+import os
 import pathlib
 import re
 import tomllib
 import zoneinfo
+
+import numpy as np
+import tomlkit
+
+from corrugation.pipeline.vision.calibration import CameraCalibration
 
 #: Thresholds of a new site: the paper's "Field observation" findings.
 DEFAULT_THRESHOLDS = {
@@ -33,6 +60,11 @@ DEFAULT_THRESHOLDS = {
 }
 
 SITE_ID_PATTERN = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")
+#: Ids of cameras that ``write_calibration`` adds to a site (they name files too).
+CAMERA_ID_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+#: Keys of a ``[cameras.calibration]`` table.
+CALIBRATION_KEYS = ("image_size_px", "image_points_px", "road_points_m",
+                    "road_polygon_px", "travel_direction")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,6 +80,8 @@ class Site:
     columns: dict = dataclasses.field(default_factory=dict)
     units: dict = dataclasses.field(default_factory=dict)
     path: str = ""
+    #: Camera id -> :class:`CameraCalibration`, for the calibrated cameras only.
+    calibrations: dict = dataclasses.field(default_factory=dict)
 
     @property
     def zone(self):
@@ -94,12 +128,102 @@ def load_site(path):
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}")
     thresholds = dict(DEFAULT_THRESHOLDS) | data.get("thresholds", {})
+    cameras, calibrations = _cameras(path, data.get("cameras", []))
     return Site(
         id=data["id"], name=data.get("name", data["id"]), timezone=data["timezone"],
         station_names=tuple(data.get("station", {}).get("names", ())),
-        cameras=tuple(c["id"] for c in data.get("cameras", ())),
-        thresholds=thresholds, columns=data.get("columns", {}),
-        units=data.get("units", {}), path=str(path))
+        cameras=cameras, thresholds=thresholds, columns=data.get("columns", {}),
+        units=data.get("units", {}), path=str(path), calibrations=calibrations)
+
+
+def _cameras(path, entries):
+    """Camera ids and calibrations of a site file's ``[[cameras]]`` entries."""
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise ValueError(f"{path}: cameras must be [[cameras]] tables")
+    ids, calibrations = [], {}
+    for entry in entries:
+        camera_id = entry.get("id")
+        if not isinstance(camera_id, str) or not camera_id:
+            raise ValueError(f"{path}: a [[cameras]] entry has no id")
+        if camera_id in ids:
+            raise ValueError(f"{path}: camera {camera_id!r} is listed twice")
+        ids.append(camera_id)
+        if "calibration" in entry:
+            calibrations[camera_id] = _parse_calibration(path, camera_id,
+                                                         entry["calibration"])
+    return tuple(ids), calibrations
+
+
+def _parse_calibration(path, camera_id, table):
+    """A ``[cameras.calibration]`` table as a CameraCalibration, or ValueError."""
+    where = f"{path}: camera {camera_id!r}: calibration"
+    if not isinstance(table, dict):
+        raise ValueError(f"{where} must be a table ([cameras.calibration])")
+    missing = [key for key in CALIBRATION_KEYS if key not in table]
+    unknown = sorted(set(table) - set(CALIBRATION_KEYS))
+    if missing or unknown:
+        problems = ([f"missing {', '.join(missing)}"] if missing else []) + (
+            [f"unknown key {', '.join(unknown)}"] if unknown else [])
+        raise ValueError(f"{where}: {'; '.join(problems)}"
+                         f" (keys: {', '.join(CALIBRATION_KEYS)})")
+    size = table["image_size_px"]
+    if (not isinstance(size, list) or len(size) != 2
+            or not all(isinstance(v, int) and not isinstance(v, bool) for v in size)):
+        raise ValueError(f"{where}: image_size_px must be [width, height] in whole pixels")
+    try:
+        return CameraCalibration(
+            image_points_px=_numbers(table["image_points_px"]),
+            road_points_m=_numbers(table["road_points_m"]),
+            road_polygon_px=_numbers(table["road_polygon_px"]),
+            travel_direction=_numbers(table["travel_direction"]),
+            image_size_px=tuple(size))
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def _numbers(value):
+    """A TOML array (of arrays) of numbers as a float array, or ValueError."""
+    def check(v):
+        if isinstance(v, list):
+            for item in v:
+                check(item)
+        elif isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"expected numbers, got {v!r}")
+    check(value)
+    try:
+        return np.asarray(value, float)
+    except ValueError:
+        raise ValueError("rows of unequal length") from None
+
+
+def camera_calibration(site, camera_id):
+    """The calibration of one of a site's cameras.
+
+    Parameters
+    ----------
+    site : Site
+        The site.
+    camera_id : str
+        One of ``site.cameras``.
+
+    Returns
+    -------
+    CameraCalibration
+
+    Raises
+    ------
+    ValueError
+        One line: the camera is unknown (the known ones are listed) or not
+        calibrated (with the command that calibrates it).
+    """
+    if camera_id not in site.cameras:
+        known = ", ".join(site.cameras) or "none"
+        raise ValueError(f"site {site.id} has no camera {camera_id!r} (cameras: {known})")
+    if camera_id not in site.calibrations:
+        raise ValueError(f"camera {camera_id!r} of site {site.id} is not calibrated: run"
+                         f" corrugation calibrate --site {site.id} --camera {camera_id}"
+                         " --image FRAME --points u,v,x,y u,v,x,y u,v,x,y u,v,x,y")
+    return site.calibrations[camera_id]
 
 
 def shipped_sites_dir():
@@ -177,4 +301,90 @@ def add_site(home, site_id, timezone, name=None):
     lines += [f"{key} = {_toml_value(value)}" for key, value in DEFAULT_THRESHOLDS.items()]
     path = folder / f"{site_id}.toml"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return load_site(path)
+
+
+def _calibration_table(calibration):
+    """A ``[cameras.calibration]`` tomlkit table, one point per line."""
+    def points(array):
+        rows = tomlkit.array()
+        rows.extend([[float(v) for v in row] for row in array])
+        return rows.multiline(True)
+
+    table = tomlkit.table()
+    table.add(tomlkit.comment("Written by corrugation calibrate: image (column, row) [px],"
+                              " road (x, y) [m]."))
+    table["image_size_px"] = [int(v) for v in calibration.image_size_px]
+    table["image_points_px"] = points(calibration.image_points_px)
+    table["road_points_m"] = points(calibration.road_points_m)
+    table["road_polygon_px"] = points(calibration.road_polygon_px)
+    table["travel_direction"] = [float(v) for v in calibration.travel_direction]
+    table.add(tomlkit.nl())  # a blank line before whatever table follows
+    return table
+
+
+def write_calibration(home, site_id, camera_id, calibration):
+    """Write a camera's calibration into its site file, keeping the file's comments.
+
+    A shipped site is not changed: it is copied to ``home/sites/<id>.toml`` first,
+    and the copy (which takes precedence) gets the calibration. A camera the site
+    does not list yet is added as a new ``[[cameras]]`` entry; an existing
+    calibration of the camera is replaced.
+
+    Parameters
+    ----------
+    home : pathlib.Path
+        The data home.
+    site_id : str
+        The site.
+    camera_id : str
+        The camera; a new one must match :data:`CAMERA_ID_PATTERN`.
+    calibration : CameraCalibration
+        What to write.
+
+    Returns
+    -------
+    Site
+        The site as read back from its file.
+
+    Raises
+    ------
+    ValueError
+        Unknown site, bad new camera id, or a site file whose cameras are not
+        ``[[cameras]]`` tables.
+    """
+    site = get_site(home, site_id)
+    path = pathlib.Path(site.path)
+    text = path.read_text(encoding="utf-8")
+    if path.resolve().parent == shipped_sites_dir().resolve():
+        target = pathlib.Path(home) / "sites" / f"{site.id}.toml"
+        if target.exists():  # a user file by that name with another id inside
+            raise ValueError(f"{target} exists but is not site {site.id}: rename it to"
+                             f" calibrate the shipped site {site.id}")
+        text = (f"# Copy of the shipped {path.name}, made by corrugation calibrate;\n"
+                "# this file takes precedence over it.\n" + text)
+        path = target
+    doc = tomlkit.parse(text)
+    if "cameras" not in doc:
+        doc.append("cameras", tomlkit.aot())
+    cameras = doc["cameras"]
+    if not isinstance(cameras, tomlkit.items.AoT):
+        raise ValueError(f"{path}: cameras must be written as [[cameras]] tables to take"
+                         " a calibration")
+    entry = next((c for c in cameras if c.get("id") == camera_id), None)
+    if entry is None:
+        if not CAMERA_ID_PATTERN.fullmatch(camera_id):
+            raise ValueError(f"camera id {camera_id!r}: use letters, digits, ., - and _")
+        entry = tomlkit.table()
+        entry["id"] = camera_id
+        cameras.append(entry)
+    entry["calibration"] = _calibration_table(calibration)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    staged = path.with_name(f".{path.name}.tmp")
+    staged.write_text(tomlkit.dumps(doc), encoding="utf-8")
+    try:
+        load_site(staged)  # refuse to leave a file that does not load
+        os.replace(staged, path)
+    finally:
+        staged.unlink(missing_ok=True)
     return load_site(path)

@@ -1,8 +1,11 @@
 """Tests of corrugation.pipeline.sites."""
 
+import dataclasses
+
 import pytest
 
 from corrugation.pipeline import sites
+from corrugation.pipeline.vision.calibration import CameraCalibration
 
 
 def test_shipped_site_is_the_field_study(tmp_path):
@@ -53,3 +56,120 @@ def test_broken_site_file_names_the_file(tmp_path):
     (tmp_path / "sites" / "x.toml").write_text("id = \n")
     with pytest.raises(ValueError, match="x.toml"):
         sites.list_sites(tmp_path)
+
+
+#: The default synthetic scene's camera (as in the sites module docstring).
+CALIBRATION_TOML = """
+[[cameras]]
+id = "cam"
+
+[cameras.calibration]
+image_size_px = [1280, 960]
+image_points_px = [[379.4, 470.9], [899.6, 470.9], [753.1, 296.7], [525.9, 296.7]]
+road_points_m = [[-3.5, 14.4], [3.5, 14.4], [3.5, 34.4], [-3.5, 34.4]]
+road_polygon_px = [[0.0, 921.9], [550.8, 267.1], [728.2, 267.1], [1279.0, 921.9]]
+travel_direction = [0.0, 1.0]
+"""
+CALIBRATION = CameraCalibration(
+    image_points_px=[[379.4, 470.9], [899.6, 470.9], [753.1, 296.7], [525.9, 296.7]],
+    road_points_m=[[-3.5, 14.4], [3.5, 14.4], [3.5, 34.4], [-3.5, 34.4]],
+    road_polygon_px=[[0.0, 921.9], [550.8, 267.1], [728.2, 267.1], [1279.0, 921.9]],
+    travel_direction=[0.0, 1.0], image_size_px=(1280, 960))
+
+
+def write_user_site(home, body=CALIBRATION_TOML, name="x"):
+    """A user site file with a header and ``body``; returns its path."""
+    (home / "sites").mkdir(exist_ok=True)
+    path = home / "sites" / f"{name}.toml"
+    path.write_text(f'# my site\nid = "{name}"\ntimezone = "UTC"\n' + body, encoding="utf-8")
+    return path
+
+
+def test_calibration_is_parsed(tmp_path):
+    """A [cameras.calibration] table becomes the camera's CameraCalibration."""
+    write_user_site(tmp_path, CALIBRATION_TOML + '\n[[cameras]]\nid = "bare"\n')
+    site = sites.get_site(tmp_path, "x")
+    assert site.cameras == ("cam", "bare")
+    assert set(site.calibrations) == {"cam"}
+    assert sites.camera_calibration(site, "cam") == CALIBRATION
+    assert sites.get_site(tmp_path, "sapporo-tollgate").calibrations == {}
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("travel_direction = [0.0, 1.0]\n", "", "missing travel_direction"),
+    ("travel_direction", "travel_dir", "unknown key travel_dir"),
+    ("[[379.4, 470.9], ", "[", "exactly 4 image points"),
+    ("[1280, 960]", "[1280.0, 960.0]", "whole pixels"),
+    ("[0.0, 1.0]", '["up", 1.0]', "expected numbers"),
+    ("[[0.0, 921.9], ", "[[0.0], ", "unequal length"),
+    ("[3.5, 34.4], [-3.5, 34.4]]", "[3.5, 34.4], [3.5, 24.4]]", "one line"),
+])
+def test_bad_calibration_names_file_and_camera(tmp_path, old, new, message):
+    """A broken calibration is a ValueError naming the file, the camera and the fault."""
+    assert old in CALIBRATION_TOML
+    write_user_site(tmp_path, CALIBRATION_TOML.replace(old, new, 1))
+    with pytest.raises(ValueError, match=rf"x\.toml: camera 'cam': calibration: .*{message}"):
+        sites.list_sites(tmp_path)
+
+
+def test_camera_calibration_explains_what_is_missing(tmp_path):
+    """Unknown cameras list the known ones; uncalibrated ones say how to calibrate."""
+    site = sites.get_site(tmp_path, "sapporo-tollgate")
+    with pytest.raises(ValueError, match="no camera 'roof'.*gate-north, gate-south"):
+        sites.camera_calibration(site, "roof")
+    with pytest.raises(ValueError, match="not calibrated: run corrugation calibrate"
+                       " --site sapporo-tollgate --camera gate-north"):
+        sites.camera_calibration(site, "gate-north")
+
+
+def test_write_calibration_round_trip_keeps_comments(tmp_path):
+    """write_calibration adds or replaces a camera's calibration; comments stay."""
+    path = write_user_site(tmp_path, '\n# the cameras\n[[cameras]]\nid = "cam"  # roof\n')
+    site = sites.write_calibration(tmp_path, "x", "cam", CALIBRATION)
+    assert site.calibrations["cam"] == CALIBRATION and site.cameras == ("cam",)
+    assert site == sites.get_site(tmp_path, "x")
+    other = dataclasses.replace(CALIBRATION, travel_direction=(1.0, 0.0))
+    site = sites.write_calibration(tmp_path, "x", "new-cam", other)
+    assert site.cameras == ("cam", "new-cam")
+    assert site.calibrations == {"cam": CALIBRATION, "new-cam": other}
+    text = path.read_text(encoding="utf-8")
+    assert "# my site" in text and "# the cameras" in text and "# roof" in text
+    assert text.count("[cameras.calibration]") == 2
+    site = sites.write_calibration(tmp_path, "x", "cam", other)     # replaces
+    assert site.calibrations["cam"] == other
+    assert path.read_text(encoding="utf-8").count("[cameras.calibration]") == 2
+
+
+def test_write_calibration_adds_cameras_to_a_site_without(tmp_path):
+    """A site with no [[cameras]] gets one, on a site made by sites add."""
+    sites.add_site(tmp_path, "plain", "UTC")
+    site = sites.write_calibration(tmp_path, "plain", "cam", CALIBRATION)
+    assert site.cameras == ("cam",) and site.calibrations["cam"] == CALIBRATION
+    assert site.thresholds == sites.DEFAULT_THRESHOLDS
+
+
+def test_write_calibration_copies_a_shipped_site(tmp_path):
+    """A shipped site is copied to the home with its comments; the shipped file stays."""
+    shipped = sites.shipped_sites_dir() / "sapporo-tollgate.toml"
+    before = shipped.read_bytes()
+    site = sites.write_calibration(tmp_path, "sapporo-tollgate", "gate-south", CALIBRATION)
+    assert shipped.read_bytes() == before
+    copy = tmp_path / "sites" / "sapporo-tollgate.toml"
+    assert site.path == str(copy) and sites.get_site(tmp_path, site.id).path == str(copy)
+    assert site.cameras == ("gate-north", "gate-south")
+    assert set(site.calibrations) == {"gate-south"}
+    text = copy.read_text(encoding="utf-8")
+    for line in before.decode("utf-8").splitlines():
+        assert line in text
+    assert site.thresholds == sites.get_site(tmp_path / "elsewhere", site.id).thresholds
+
+
+@pytest.mark.parametrize("site_id, camera_id, message", [
+    ("nowhere", "cam", "unknown site"),
+    ("sapporo-tollgate", "../escape", "camera id"),
+])
+def test_write_calibration_refuses_bad_ids(tmp_path, site_id, camera_id, message):
+    """Unknown sites and unsafe new camera ids are refused, nothing written."""
+    with pytest.raises(ValueError, match=message):
+        sites.write_calibration(tmp_path, site_id, camera_id, CALIBRATION)
+    assert not (tmp_path / "sites").exists()
