@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test bench bench-simulator bench-ingest clean
+.PHONY: demo test bench bench-simulator bench-ingest bench-detector clean
 
 $(BIN)/corrugation: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,13 +17,16 @@ demo: $(BIN)/corrugation
 test: $(BIN)/corrugation
 	$(BIN)/python -m pytest -q
 
-bench: bench-simulator bench-ingest
+bench: bench-simulator bench-ingest bench-detector
 
 bench-simulator: $(BIN)/corrugation
 	$(BIN)/python benchmarks/bench_simulator.py
 
 bench-ingest: $(BIN)/corrugation
 	$(BIN)/python benchmarks/bench_ingest.py
+
+bench-detector: $(BIN)/corrugation
+	$(BIN)/python benchmarks/bench_detector.py
 
 clean:
 	rm -rf $(VENV) reports/*.png

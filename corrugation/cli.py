@@ -8,6 +8,7 @@ import argparse
 import json
 import math
 import pathlib
+import re
 import sys
 import time
 
@@ -36,6 +37,22 @@ def _finite(text):
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be finite, not {text!r}")
     return value
+
+
+def _numbers(count, form):
+    """argparse type: ``count`` comma-separated finite numbers, like ``form``."""
+    def parse(text):
+        parts = text.split(",")
+        if len(parts) != count:
+            raise argparse.ArgumentTypeError(f"expected {form}, not {text!r}")
+        try:
+            values = tuple(float(part) for part in parts)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {form} numbers, not {text!r}")
+        if not all(math.isfinite(v) for v in values):
+            raise argparse.ArgumentTypeError(f"{text!r}: numbers must be finite")
+        return values
+    return parse
 
 
 def _warn(message):
@@ -392,6 +409,138 @@ def cmd_sites(args):
     return 0
 
 
+def cmd_calibrate(args):
+    import cv2
+    import numpy as np
+
+    from corrugation.pipeline import sites as site_configs
+    from corrugation.pipeline.vision import calibration as calib
+    home, _ = _paths(args)
+    site = site_configs.get_site(home, args.site)
+    image_path = pathlib.Path(args.image)
+    if not image_path.is_file():
+        raise UserError(f"{image_path}: no such file")
+    frame = cv2.imdecode(np.fromfile(image_path, np.uint8), cv2.IMREAD_COLOR)
+    if frame is None:
+        raise UserError(f"{image_path}: not a readable image")
+    height, width = frame.shape[:2]
+    points = np.array(args.points, float)
+    if args.polygon:
+        polygon = np.array(args.polygon, float)
+    else:  # the hull's vertices, as given (not as float32)
+        hull = cv2.convexHull(points[:, :2].astype(np.float32), returnPoints=False)
+        polygon = points[hull[:, 0], :2]
+    calibration = calib.CameraCalibration(
+        image_points_px=points[:, :2], road_points_m=points[:, 2:],
+        road_polygon_px=polygon, travel_direction=args.travel,
+        image_size_px=(width, height))
+    for name, xy in (("image point", points[:, :2]), ("polygon vertex", polygon)):
+        outside = [i + 1 for i, (u, v) in enumerate(xy)
+                   if not (0 <= u <= width - 1 and 0 <= v <= height - 1)]
+        if outside:
+            _warn(f"{name} {', '.join(map(str, outside))} outside the {width}x{height}"
+                  f" frame (points are column,row [px])")
+    gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+    try:
+        view = calib.top_view(gray, calibration)
+    except ValueError as exc:
+        raise UserError(f"{exc}; nothing written")
+    preview_path = pathlib.Path(args.preview) if args.preview else (
+        home / "calibration" / f"{site.id}-{_file_safe(args.camera)}-preview.png")
+    try:
+        ok, encoded = cv2.imencode(preview_path.suffix or ".png",
+                                   calib.calibration_preview(frame, calibration, view))
+    except cv2.error:
+        ok = False
+    if not ok:
+        raise UserError(f"--preview {preview_path}: cannot write a {preview_path.suffix!r}"
+                        " image; use .png")
+    new_camera, source = args.camera not in site.cameras, site.path
+    site = site_configs.write_calibration(home, site.id, args.camera, calibration)
+    preview_path.parent.mkdir(parents=True, exist_ok=True)
+    preview_path.write_bytes(encoded.tobytes())
+    (near, far), (left, right) = view.along_range_m, view.across_range_m
+    rows, cols = view.image.shape
+    print(f"calibrated camera {args.camera} of site {site.id}"
+          f"{' (new camera)' if new_camera else ''} in {site.path}"
+          f"{f' (a copy of {source})' if site.path != source else ''}")
+    print(f"  frame {width}x{height} px, 4 points, polygon of {len(polygon)} vertices,"
+          f" travel ({calibration.travel_direction[0]:.3g},"
+          f" {calibration.travel_direction[1]:.3g})")
+    print(f"  top view: along {near:.2f} to {far:.2f} m, across {left:.2f} to {right:.2f} m"
+          f" ({far - near:.1f} x {right - left:.1f} m), {view.pixel_size_m:g} m/px"
+          f" ({cols}x{rows} px, {view.mask.mean():.0%} in the road region)")
+    print(f"wrote {preview_path}")
+    return 0
+
+
+def cmd_detect(args):
+    from corrugation.pipeline import sites
+    from corrugation.pipeline.vision import detect, presence
+
+    calibration = None
+    if args.camera:
+        site_id, _, camera_id = args.camera.partition(":")
+        if not site_id or not camera_id:
+            raise UserError(f"--camera {args.camera!r}: give SITE:CAMERA, e.g."
+                            " sapporo-tollgate:gate-north")
+        home, _ = _paths(args)
+        calibration = sites.camera_calibration(sites.get_site(home, site_id), camera_id)
+    if not 0 < args.band[0] < args.band[1]:
+        raise UserError(f"--band {args.band[0]:g} {args.band[1]:g}: give 0 < MIN_M < MAX_M")
+    model = presence.load_model(args.model) if args.model else presence.default_model()
+    progress = _progress("detect") if len(args.images) >= 20 and not args.json else None
+    results = detect.analyze_paths(args.images, calibration, model=model,
+                                   band_m=tuple(args.band), progress=progress)
+    keys = ("path", "frame_ok", "reason", "ripple_present", "ripple_score",
+            "wavelength_px", "wavelength_m")
+    if args.json:
+        _json([{key: result[key] for key in keys} for result in results])
+        return 0
+    rows = []
+    for r in results:
+        verdict = ("-" if not r["frame_ok"] else "ripples" if r["ripple_present"]
+                   else "no ripples")
+        rows.append((r["path"], verdict,
+                     "-" if r["ripple_score"] is None else f"{r['ripple_score']:.2f}",
+                     "-" if r["wavelength_m"] is None or not r["frame_ok"]
+                     else f"{r['wavelength_m']:.2f}",
+                     "-" if r["wavelength_px"] is None else f"{r['wavelength_px']:.1f}",
+                     r["reason"] or ""))
+    _print_table(("path", "verdict", "score", "wavelength_m", "wavelength_px", "reason"),
+                 rows, limit=len(rows))
+    return 0
+
+
+def cmd_train_detector(args):
+    import datetime
+
+    from corrugation.pipeline.vision import presence, training
+
+    specs = training.scene_specs("train", args.frames, args.seed)
+    print(f"rendering and measuring {len(specs)} synthetic frames (split 'train',"
+          f" seed {args.seed})", file=sys.stderr)
+    labelled = training.labelled_windows(specs, workers=args.workers,
+                                         progress=_progress("train-detector"),
+                                         paving_seed=args.seed)
+    version = args.version or datetime.date.today().isoformat()
+    model = presence.fit(labelled["samples"], version=version,
+                         recipe=training.recipe("train", args.frames, args.seed),
+                         regularisation=args.regularisation)
+    presence.save_model(model, args.out)
+    print(f"wrote {args.out} (version {version})")
+    for mode, m in model.metadata["metrics"].items():
+        print(f"  {mode}: {m['samples']} windows ({m['rippled']} rippled),"
+              f" cross-validated ROC AUC {m['cv_roc_auc']:.3f},"
+              f" accuracy {m['cv_accuracy']:.3f}")
+    return 0
+
+
+def _file_safe(text):
+    """``text`` with characters other than letters, digits, ., - and _ as _."""
+    return "".join(c if c.isascii() and (c.isalnum() or c in "._-") else "_" for c in text)
+
+
 def build_parser():
     parser = _Parser(prog="corrugation",
                      description="Washboard corrugation on snowy and icy roads.")
@@ -476,6 +625,73 @@ def build_parser():
     sit.add_argument("--json", action="store_true", help="print JSON")
     _home_arguments(sit)
     sit.set_defaults(handler=cmd_sites)
+
+    cal = sub.add_parser(
+        "calibrate", help="calibrate a camera: road region, marks, travel direction",
+        description="Write a camera's calibration into its site file: four image "
+        "points with their road-plane coordinates (a homography to a metric top view), "
+        "the road region and the travel direction. A shipped site is copied to "
+        "HOME/sites first. Saves a preview: the frame with the calibration drawn beside "
+        "the rectified road.")
+    cal.add_argument("--site", required=True, help="site id (see corrugation sites)")
+    cal.add_argument("--camera", required=True,
+                     help="camera id; a camera the site does not list yet is added")
+    cal.add_argument("--image", required=True, metavar="FRAME",
+                     help="a frame of the camera: its size is the calibration's, and "
+                     "the preview is drawn on it")
+    cal.add_argument("--points", required=True, nargs=4, metavar="U,V,X,Y",
+                     type=_numbers(4, "u,v,x,y"),
+                     help="four marks: image column,row [px] and road x,y [m], e.g. "
+                     "412,655,-3.5,10 (road x, y in any planar frame in metres)")
+    cal.add_argument("--polygon", nargs="+", metavar="U,V", type=_numbers(2, "u,v"),
+                     help="road region to analyse, at least 3 image column,row [px] "
+                     "(default: the convex hull of the four points)")
+    cal.add_argument("--travel", metavar="DX,DY", type=_numbers(2, "dx,dy"),
+                     default=(0.0, 1.0),
+                     help="travel direction in road coordinates (default 0,1: along +y)")
+    cal.add_argument("--preview", metavar="PATH",
+                     help="preview PNG (default HOME/calibration/SITE-CAMERA-preview.png)")
+    _home_arguments(cal)
+    # Values like -1,0 or -12.5,300,-3,6 are numbers, not options (argparse only
+    # knows single negative numbers; the attribute is private but long-standing).
+    cal._negative_number_matcher = re.compile(r"^-\d*\.?\d+(,-?\d*\.?\d+)*$")
+    cal.set_defaults(handler=cmd_calibrate)
+
+    det = sub.add_parser(
+        "detect", help="detect ripples on photos of a road",
+        description="Frame QC, ripple presence, score and wavelength of each image. "
+        "Without --camera the default road region (the lower central part of the "
+        "frame) is analysed in perspective-tolerant windows and wavelengths are in "
+        "pixels only; with a calibrated camera the metric top view is analysed and "
+        "wavelengths are also in metres. Unreadable files get frame_ok false.")
+    det.add_argument("images", nargs="+", metavar="IMAGE", help="image files")
+    det.add_argument("--camera", metavar="SITE:CAM",
+                     help="a calibrated camera (see corrugation calibrate)")
+    det.add_argument("--json", action="store_true",
+                     help="print a JSON list, one object per image in input order")
+    det.add_argument("--band", nargs=2, type=_finite, default=(0.2, 1.5),
+                     metavar=("MIN_M", "MAX_M"),
+                     help="corrugation band [m] for calibrated cameras (default 0.2 1.5)")
+    det.add_argument("--model", metavar="PATH",
+                     help="presence model file (default: the shipped one)")
+    _home_arguments(det)
+    det.set_defaults(handler=cmd_detect)
+
+    trn = sub.add_parser(
+        "train-detector", help="fit the ripple-presence model on rendered frames",
+        description="Render the training recipe's labelled synthetic frames "
+        "(corrugation.pipeline.vision.training, split 'train'), measure their road "
+        "windows and fit the presence model; writes a JSON model file with the "
+        "recipe and the cross-validated metrics.")
+    trn.add_argument("--out", required=True, metavar="PATH", help="model file to write")
+    trn.add_argument("--frames", type=int, default=400,
+                     help="frames to render (default 400)")
+    trn.add_argument("--seed", type=int, default=0, help="seed of the recipe (default 0)")
+    trn.add_argument("--version", help="version written to the file (default: today)")
+    trn.add_argument("--regularisation", type=_finite, default=1.0,
+                     help="inverse L2 strength C of the logistic regression (default 1)")
+    trn.add_argument("--workers", type=int, help="processes (default: all CPUs)")
+    trn.set_defaults(handler=cmd_train_detector)
     return parser
 
 

@@ -255,3 +255,152 @@ def test_sites_add_then_ingest(capsys, home, tmp_path):
     assert code == 0 and "-> my-road" in out
     code, out, _ = run(capsys, "sites", "--json")
     assert {s["id"] for s in json.loads(out)} == {"my-road", "sapporo-tollgate"}
+
+
+@pytest.fixture(scope="module")
+def camera_frame(tmp_path_factory):
+    """A small rendered frame on disk and the exact calibration of its camera."""
+    import cv2
+
+    from corrugation.pipeline.vision import scenes
+    spec = scenes.SceneSpec(image_width_px=640, image_height_px=480,
+                            ripple_wavelength_m=0.5, pole_distance_m=None)
+    image, truth = scenes.render_scene(spec)
+    path = tmp_path_factory.mktemp("frames") / "frame.png"
+    cv2.imwrite(str(path), image)
+    points = [f"{u!r},{v!r},{x!r},{y!r}" for (u, v), (x, y)
+              in zip(truth.image_points.tolist(), truth.road_points_m.tolist())]
+    polygon = [f"{u!r},{v!r}" for u, v in truth.road_polygon.tolist()]
+    # Four marks nearer the camera, where a 640x480 frame resolves 0.2 m waves.
+    road = np.array([[-3.0, 6.0], [3.0, 6.0], [3.0, 11.0], [-3.0, 11.0]])
+    image_points = cv2.perspectiveTransform(road[None], truth.road_to_image)[0]
+    near = [f"{u!r},{v!r},{x!r},{y!r}" for (u, v), (x, y)
+            in zip(image_points.tolist(), road.tolist())]
+    return path, truth, points, polygon, near
+
+
+def test_calibrate_writes_the_site_and_a_preview(capsys, home, camera_frame):
+    """calibrate copies the shipped site, adds the calibration, saves a preview PNG."""
+    from corrugation.pipeline import sites
+    path, truth, points, polygon, near = camera_frame
+    code, out, err = run(capsys, "calibrate", "--site", "sapporo-tollgate", "--camera",
+                         "gate-north", "--image", str(path), "--points", *points,
+                         "--polygon", *polygon)
+    assert code == 0 and err == ""
+    site_file = home / "sites" / "sapporo-tollgate.toml"
+    preview = home / "calibration" / "sapporo-tollgate-gate-north-preview.png"
+    assert str(site_file) in out and f"wrote {preview}" in out
+    assert "across -3.50 to 3.50 m" in out and "0.04 m/px" in out
+    calibration = sites.camera_calibration(sites.get_site(home, "sapporo-tollgate"),
+                                           "gate-north")
+    np.testing.assert_array_equal(calibration.image_points_px, truth.image_points)
+    np.testing.assert_array_equal(calibration.road_polygon_px, truth.road_polygon)
+    assert calibration.image_size_px == (640, 480)
+    assert preview.read_bytes()[:4] == b"\x89PNG"
+
+    # Defaults: the marks' hull as the polygon; a new camera; --preview elsewhere.
+    elsewhere = home.parent / "p.png"
+    code, out, _ = run(capsys, "calibrate", "--site", "sapporo-tollgate", "--camera",
+                       "roof", "--image", str(path), "--points", *near, "--travel=0,1",
+                       "--preview", str(elsewhere))
+    assert code == 0 and "(new camera)" in out and elsewhere.is_file()
+    assert "across -3.00 to 3.00 m" in out
+    site = sites.get_site(home, "sapporo-tollgate")
+    assert site.cameras == ("gate-north", "gate-south", "roof")
+    assert len(site.calibrations["roof"].road_polygon_px) == 4
+    assert site.calibrations["gate-north"] == calibration       # left as it was
+    code, out, _ = run(capsys, "calibrate", "--site", "sapporo-tollgate", "--camera",
+                       "roof", "--image", str(path), "--points", *near, "--travel", "-1,0")
+    assert code == 0 and "travel (-1, 0)" in out and "along -3.00 to 3.00 m" in out
+
+
+def test_calibrate_refuses_a_region_too_far_to_resolve(capsys, home, camera_frame):
+    """Marks and region beyond the resolvable road: exit 2, nothing written."""
+    path, _, points, _, _ = camera_frame
+    code, out, err = run(capsys, "calibrate", "--site", "sapporo-tollgate", "--camera",
+                         "gate-north", "--image", str(path), "--points", *points)
+    assert code == 2 and "no part of the road region" in err and "nothing written" in err
+    assert not (home / "sites").exists()
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"--points": ["1,2,3"] * 4}, "argument --points: expected u,v,x,y, not '1,2,3'"),
+    ({"--points": ["1,2,3,east"] * 4}, "expected u,v,x,y numbers"),
+    ({"--points": ["100,100,0,0", "200,200,1,1", "300,300,2,2", "100,400,0,5"]},
+     "on one line"),
+    ({"--site": ["atlantis"]}, "unknown site 'atlantis'"),
+    ({"--image": ["missing.png"]}, "missing.png: no such file"),
+    ({"--image": ["junk.png"]}, "junk.png: not a readable image"),
+    ({"--polygon": ["0,10", "639,10", "320,60"]}, "horizon"),
+    ({"--travel": ["0,0"]}, "non-zero"),
+    ({"--preview": ["out.nope"]}, "use .png"),
+])
+def test_calibrate_bad_input_gives_one_line_and_exit_2(capsys, home, tmp_path,
+                                                       camera_frame, change, message):
+    """Malformed points, bad images, unknown sites, degenerate geometry: nothing written."""
+    path, _, _, _, near = camera_frame
+    (tmp_path / "junk.png").write_text("not an image")
+    argv = {"--site": ["sapporo-tollgate"], "--camera": ["gate-north"],
+            "--image": [str(path)], "--points": near} | change
+    flat = [str(tmp_path / v) if v in ("missing.png", "junk.png") else v
+            for key, values in argv.items() for v in [key, *values]]
+    code, out, err = run(capsys, "calibrate", *flat)
+    assert code == 2 and out == ""
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not (home / "sites").exists() and not (home / "calibration").exists()
+
+
+def test_detect_json_contract_in_input_order(capsys, home, camera_frame, tmp_path):
+    """detect --json lists each image in input order with the contract's keys."""
+    path, _, _, _, _ = camera_frame
+    junk = tmp_path / "junk.jpg"
+    junk.write_text("no image here")
+    code, out, err = run(capsys, "detect", str(junk), str(path), "--json")
+    assert code == 0
+    results = json.loads(out)
+    assert [r["path"] for r in results] == [str(junk), str(path)]
+    keys = {"path", "frame_ok", "reason", "ripple_present", "ripple_score",
+            "wavelength_px", "wavelength_m"}
+    assert all(set(r) == keys for r in results)
+    assert results[0]["frame_ok"] is False and "unreadable" in results[0]["reason"]
+    assert results[1]["frame_ok"] is True and results[1]["wavelength_m"] is None
+    assert 0.0 <= results[1]["ripple_score"] <= 1.0
+
+
+def test_detect_with_a_calibrated_camera_gives_metres(capsys, home, camera_frame):
+    """After calibrate, detect --camera SITE:CAM reports the wavelength in metres."""
+    path, _, points, polygon, _ = camera_frame
+    assert run(capsys, "calibrate", "--site", "sapporo-tollgate", "--camera", "gate-north",
+               "--image", str(path), "--points", *points, "--polygon", *polygon)[0] == 0
+    code, out, _ = run(capsys, "detect", str(path), "--camera",
+                       "sapporo-tollgate:gate-north", "--json")
+    assert code == 0
+    result = json.loads(out)[0]
+    assert result["ripple_present"] is True
+    assert result["wavelength_m"] == pytest.approx(0.5, rel=0.1)
+    code, out, _ = run(capsys, "detect", str(path), "--camera", "sapporo-tollgate:gate-north")
+    assert code == 0 and "ripples" in out and "0.5" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--camera", "nocolon"], "give SITE:CAMERA"),
+    (["--camera", "sapporo-tollgate:gate-south"], "not calibrated"),
+    (["--camera", "nowhere:cam"], "unknown site"),
+    (["--band", "1.5", "0.2"], "0 < MIN_M < MAX_M"),
+])
+def test_detect_user_errors(capsys, home, camera_frame, argv, message):
+    """Bad --camera or --band values: one line, exit 2."""
+    path = camera_frame[0]
+    code, _, err = run(capsys, "detect", str(path), *argv)
+    assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_train_detector_writes_a_loadable_model(capsys, tmp_path):
+    """train-detector renders the recipe, fits, and writes a model detect can load."""
+    from corrugation.pipeline.vision import presence
+    out_path = tmp_path / "model.json"
+    code, out, _ = run(capsys, "train-detector", "--out", str(out_path), "--frames", "8",
+                       "--workers", "1", "--version", "test-1")
+    assert code == 0 and f"wrote {out_path}" in out and "ROC AUC" in out
+    model = presence.load_model(out_path)
+    assert model.version == "test-1" and model.metadata["recipe"]["frames"] == 8

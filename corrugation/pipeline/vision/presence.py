@@ -1,0 +1,259 @@
+"""The ripple-presence model: features of a road window -> probability of ripples.
+
+A logistic regression over the standardised, transformed features of
+:func:`features.ripple_features` (:data:`MODEL_FEATURES`), one per analysis mode
+("calibrated": metric top views; "uncalibrated": the default road region), fitted on
+labelled frames by :func:`train` (command line: ``corrugation train-detector``).
+
+Why a linear model: the features were designed so that each says "ripples" in one
+direction (a narrow spectral peak, a strong autocorrelation, crests across the road,
+no periodicity off the ripple line, weak harmonics), so a monotone combination is
+what is needed. The weights are constrained to those signs (:func:`fit`): the
+features are correlated, and an unconstrained fit gives some of them the wrong sign,
+which fits the training frames and fails on other cameras. The weights can be read,
+a few hundred frames cannot overfit them, and they are stored as plain numbers. The model file is JSON, not a pickle, so loading a
+model file never runs code from it.
+
+The model file (``corrugation/data/models/ripple-presence-v*.json``) holds
+``format`` (:data:`FORMAT`), ``version``, ``created``, ``features`` (names and
+transforms), per mode the standardisation (``mean``, ``scale``), ``coef``,
+``intercept`` and ``threshold``, the training ``metrics`` (cross-validated), and
+``recipe``: how the training frames were made (renderer spec ranges, counts, seeds),
+so the file can be rebuilt bit for bit with the same library versions.
+"""
+
+import dataclasses
+import datetime
+import importlib.resources
+import json
+import math
+import pathlib
+
+import numpy as np
+
+#: Identifies the model-file format.
+FORMAT = "corrugation-ripple-presence"
+#: Model file shipped with the package (relative to ``corrugation/data``).
+SHIPPED_MODEL = "models/ripple-presence-v1.json"
+#: The analysis modes a model file must cover.
+MODES = ("calibrated", "uncalibrated")
+#: Features the model reads: (transform, low clip, high clip, sign). log10 for ratios
+#: spanning decades; the clip keeps an infinite ratio (no energy across the road)
+#: finite; the sign says which way the feature speaks for ripples (+1 a cue, -1 a
+#: veto, see features.py) and constrains its weight. The wavelength-dependent
+#: ``ripple_count`` is left out: it would tie presence to the training wavelengths.
+MODEL_FEATURES = {
+    "peak_to_background": ("log10", -1.0, 5.0, 1),
+    "autocorrelation": ("identity", -1.0, 1.0, 1),
+    "orientation_ratio": ("log10", -3.0, 3.0, 1),
+    "cross_periodicity": ("log10", 0.0, 5.0, -1),
+    "harmonicity": ("identity", 0.0, 3.0, -1),
+    "band_energy": ("identity", 0.0, 1.0, 1),
+}
+#: Default probability from which a window counts as rippled.
+DEFAULT_THRESHOLD = 0.5
+
+
+def feature_vector(features):
+    """The transformed features (:data:`MODEL_FEATURES`) of one window, as float64."""
+    values = []
+    for name, (transform, low, high, _) in MODEL_FEATURES.items():
+        value = float(features[name])
+        if transform == "log10":
+            value = math.log10(value) if value > 0 else low
+        values.append(min(max(value, low), high) if math.isfinite(value) else
+                      (high if value > 0 else low))
+    return np.array(values)
+
+
+@dataclasses.dataclass(frozen=True)
+class PresenceModel:
+    """A fitted presence model (see the module docstring for the file layout)."""
+
+    modes: dict
+    version: str
+    metadata: dict
+
+    def score(self, features, mode):
+        """Probability [0, 1] that a window with these features shows ripples."""
+        return _probability(self._mode(mode), feature_vector(features))
+
+    def threshold(self, mode):
+        """Lowest score taken as ripples in this mode."""
+        return float(self._mode(mode)["threshold"])
+
+    def _mode(self, mode):
+        if mode not in self.modes:
+            raise ValueError(f"the presence model has no {mode!r} mode"
+                             f" (it has {', '.join(self.modes)})")
+        return self.modes[mode]
+
+    def to_json(self):
+        """The model file's content (a dict)."""
+        return {"format": FORMAT, "version": self.version, **self.metadata,
+                "features": {name: list(spec) for name, spec in MODEL_FEATURES.items()},
+                "modes": {mode: {key: (value.tolist() if isinstance(value, np.ndarray)
+                                       else value)
+                                 for key, value in params.items()}
+                          for mode, params in self.modes.items()}}
+
+
+def load_model(path):
+    """Read a model file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A JSON model file written by :func:`save_model`.
+
+    Returns
+    -------
+    PresenceModel
+
+    Raises
+    ------
+    ValueError
+        If the file is not a presence model of this format or its features differ
+        from :data:`MODEL_FEATURES`.
+    """
+    path = pathlib.Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable model file: {exc}") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ValueError(f"{path}: not a {FORMAT} model file")
+    names = list(data.get("features", {}))
+    if names != list(MODEL_FEATURES):
+        raise ValueError(f"{path}: model features {names} differ from this version's"
+                         f" {list(MODEL_FEATURES)}: retrain with corrugation train-detector")
+    modes = {}
+    n = len(MODEL_FEATURES)
+    for mode, params in data.get("modes", {}).items():
+        try:
+            parsed = {"mean": np.array(params["mean"], float),
+                      "scale": np.array(params["scale"], float),
+                      "coef": np.array(params["coef"], float),
+                      "intercept": float(params["intercept"]),
+                      "threshold": float(params.get("threshold", DEFAULT_THRESHOLD))}
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{path}: mode {mode!r} is malformed: {exc}") from None
+        if any(parsed[k].shape != (n,) for k in ("mean", "scale", "coef")) or not (
+                np.all(parsed["scale"] > 0) and all(np.isfinite(parsed[k]).all()
+                                                    for k in ("mean", "coef"))):
+            raise ValueError(f"{path}: mode {mode!r} has bad coefficients")
+        modes[mode] = parsed
+    missing = [mode for mode in MODES if mode not in modes]
+    if missing:
+        raise ValueError(f"{path}: the model lacks the mode(s) {', '.join(missing)}")
+    metadata = {key: data[key] for key in ("created", "metrics", "recipe") if key in data}
+    return PresenceModel(modes=modes, version=str(data.get("version", "?")),
+                         metadata=metadata)
+
+
+def save_model(model, path):
+    """Write a model file (JSON)."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(model.to_json(), indent=1) + "\n", encoding="utf-8")
+
+
+_DEFAULT = {}
+
+
+def default_model():
+    """The shipped model (:data:`SHIPPED_MODEL`), read once."""
+    if "model" not in _DEFAULT:
+        path = importlib.resources.files("corrugation") / "data" / SHIPPED_MODEL
+        _DEFAULT["model"] = load_model(pathlib.Path(str(path)))
+    return _DEFAULT["model"]
+
+
+def fit(samples, *, version, recipe, regularisation=1.0, folds=5, seed=0):
+    """Fit a presence model on labelled windows.
+
+    Parameters
+    ----------
+    samples : dict
+        mode -> (list of feature dicts, sequence of bool labels).
+    version : str
+        Version written to the model file.
+    recipe : dict
+        How the samples were made (written to the model file).
+    regularisation : float
+        Inverse L2 strength ``C`` of the logistic regression, as in scikit-learn [-].
+    folds : int
+        Folds of the stratified cross-validation reported in ``metrics``.
+    seed : int
+        Seed of the cross-validation's shuffle.
+
+    Returns
+    -------
+    PresenceModel
+    """
+    from sklearn.metrics import roc_auc_score
+    from sklearn.model_selection import StratifiedKFold
+
+    modes, metrics = {}, {}
+    for mode in MODES:
+        if mode not in samples:
+            raise ValueError(f"no training samples for the {mode!r} mode")
+        features, labels = samples[mode]
+        x = np.array([feature_vector(f) for f in features])
+        y = np.asarray(labels, bool)
+        if y.all() or not y.any():
+            raise ValueError(f"the {mode!r} samples need both rippled and smooth windows")
+        n_folds = min(folds, int(y.sum()), int((~y).sum()))
+        if n_folds >= 2:
+            p = np.empty(len(y))
+            splits = StratifiedKFold(n_folds, shuffle=True, random_state=seed).split(x, y)
+            for train, test in splits:
+                fold = _fit_signed(x[train], y[train], regularisation)
+                p[test] = [_probability(fold, row) for row in x[test]]
+            metrics[mode] = {"samples": int(len(y)), "rippled": int(y.sum()),
+                             "cv_folds": n_folds,
+                             "cv_roc_auc": float(roc_auc_score(y, p)),
+                             "cv_accuracy": float(np.mean((p >= DEFAULT_THRESHOLD) == y))}
+        modes[mode] = _fit_signed(x, y, regularisation)
+    created = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    return PresenceModel(modes=modes, version=version,
+                         metadata={"created": created, "metrics": metrics, "recipe": recipe})
+
+
+def _probability(params, x):
+    """Logistic probability of one transformed feature vector."""
+    logit = float((x - params["mean"]) / params["scale"] @ params["coef"] + params["intercept"])
+    return 1.0 / (1.0 + math.exp(-logit)) if logit > -700 else 0.0
+
+
+def _fit_signed(x, y, regularisation):
+    """Class-balanced, L2-regularised logistic regression with signed weights.
+
+    Minimises sum_i w_i log(1 + exp(-s_i z_i)) + |coef|^2 / (2 C), s_i = +-1, with
+    the class weights w of scikit-learn's ``class_weight="balanced"``, under
+    sign(coef_j) = the feature's sign in :data:`MODEL_FEATURES` (or 0).
+    """
+    from scipy.optimize import minimize
+
+    mean = x.mean(axis=0)
+    scale = x.std(axis=0)
+    scale[scale == 0] = 1.0
+    z = (x - mean) / scale
+    target = np.where(y, 1.0, -1.0)
+    weight = np.where(y, len(y) / (2.0 * y.sum()), len(y) / (2.0 * (~y).sum()))
+    signs = np.array([spec[3] for spec in MODEL_FEATURES.values()])
+
+    def loss(theta):
+        coef, intercept = theta[:-1], theta[-1]
+        margin = target * (z @ coef + intercept)
+        # log(1 + exp(-m)) and its derivative, stable for large |m|.
+        value = weight @ np.logaddexp(0.0, -margin) + coef @ coef / (2.0 * regularisation)
+        d_margin = -weight * target / (1.0 + np.exp(margin))
+        grad = np.append(z.T @ d_margin + coef / regularisation, d_margin.sum())
+        return value, grad
+
+    bounds = [(0.0, None) if sign > 0 else (None, 0.0) for sign in signs] + [(None, None)]
+    result = minimize(loss, np.zeros(z.shape[1] + 1), jac=True, method="L-BFGS-B",
+                      bounds=bounds)
+    return {"mean": mean, "scale": scale, "coef": result.x[:-1],
+            "intercept": float(result.x[-1]), "threshold": DEFAULT_THRESHOLD}
