@@ -85,6 +85,8 @@ TEXTURE_PX_PER_M = 64.0
 #: Resolution of the shadow masks [px/m]; shadows are soft, so a quarter of the
 #: texture's resolution is enough and keeps their blurs cheap.
 MASK_PX_PER_M = 16.0
+#: Noise grid cells per feature size of a fractal_noise octave [-].
+NOISE_SUBCELLS = 4
 #: Number of mipmap levels along the road (each halves the resolution along y); six
 #: reach 32 texels per pixel, the foreshortening at about 40 m with the defaults.
 MIP_LEVELS = 6
@@ -819,7 +821,11 @@ def _texture_frame(spec, stretch):
 def fractal_noise(rng, shape, px_per_m, octaves):
     """Sum of smooth random fields of several feature sizes.
 
-    Each octave is white noise on a grid of its feature size, upsampled bicubically.
+    Each octave is white noise on a grid :data:`NOISE_SUBCELLS` times finer than its
+    feature size, Gaussian-smoothed to that size, scaled to unit variance and
+    upsampled. Bicubic upsampling of noise on a grid of the feature size itself
+    would leave the grid in the spectrum: side lobes at about 1.5 / feature size,
+    narrow enough to pass for ripples (0.4 m ones from 0.6 m relief).
 
     Parameters
     ----------
@@ -842,9 +848,14 @@ def fractal_noise(rng, shape, px_per_m, octaves):
         if size_m == 0:
             field += amplitude * rng.standard_normal(shape, dtype=np.float32)
             continue
-        cell = size_m * px_per_m
-        grid = rng.standard_normal((int(shape[0] / cell) + 3, int(shape[1] / cell) + 3),
+        cell = size_m * px_per_m / NOISE_SUBCELLS
+        grid = rng.standard_normal((int(shape[0] / cell) + 3 * NOISE_SUBCELLS,
+                                    int(shape[1] / cell) + 3 * NOISE_SUBCELLS),
                                    dtype=np.float32)
+        # A Gaussian of sigma = size / pi has fallen to exp(-2) at wavelength = size.
+        grid = cv2.GaussianBlur(grid, (0, 0), NOISE_SUBCELLS / math.pi,
+                                borderType=cv2.BORDER_REFLECT)
+        grid /= max(float(grid.std()), 1e-12)
         field += amplitude * cv2.resize(grid, (shape[1], shape[0]),
                                         interpolation=cv2.INTER_CUBIC)
     return field
