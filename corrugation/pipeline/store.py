@@ -153,6 +153,7 @@ CREATE TABLE ripple_frame_results (
     cross_periodicity DOUBLE,
     harmonicity DOUBLE,
     band_energy DOUBLE,
+    strip_agreement DOUBLE,
     ripple_count DOUBLE,
     wave_angle_deg DOUBLE,
     model_version VARCHAR NOT NULL,
@@ -186,8 +187,8 @@ CREATE VIEW ripple_timeline AS
 SELECT site_id, camera_id, local_date, captured_at, frame_ok, reason, ripple_present,
        ripple_score, score_smooth, wavelength_m, wavelength_smooth_m, wavelength_px,
        wavelength_smooth_px, calibrated, peak_to_background, autocorrelation,
-       orientation_ratio, cross_periodicity, harmonicity, band_energy, ripple_count,
-       wave_angle_deg, path, sha256, model_version, analysed_at
+       orientation_ratio, cross_periodicity, harmonicity, band_energy, strip_agreement,
+       ripple_count, wave_angle_deg, path, sha256, model_version, analysed_at
 FROM ripple_frame_results;
 CREATE VIEW ripple_days AS
 SELECT site_id, camera_id, local_date, frames, frames_ok, frames_present, onset_at,

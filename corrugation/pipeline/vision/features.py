@@ -63,6 +63,12 @@ road) instead of cancelling it. From that spectrum ``P(f)`` [px^2, f in cycles/p
     1.8 for 3-px lines. Random texture also reads high (its energy is spread
     everywhere), which is consistent with "not ripples".
     Harmonics above 0.5 cycle/px are not counted; 0 when none is measurable.
+``strip_agreement``
+    Share of the strips whose own spectrum has the dominant peak at least
+    :data:`STRIP_PEAK_RATIO` times above its own octave background (every 8th bin,
+    the independent ones). Ripples cross the whole road, so most strips see them
+    even when each sees them faintly; a chance peak of the mean spectrum is in few
+    (about 6 % of the strips of random texture).
 ``ripple_count``
     Region length along the road / wavelength: fewer than about 3 waves is no train.
 
@@ -105,16 +111,16 @@ case                         p2b     acf    orient  cross  harm  band_E  score
 ripples 12-96 px             62-336  0.71   6.4     8.8    <0.1  0.94    1.00
 ripples 150 px               79      0.74   6.2     8.9    0.17  0.68    0.96
 ripples 40 px, 4 % contrast  15      0.34   2.0     8.9    0.33  0.86    0.65
-snow only                    1.5     0.03   1.0     8      1.5   0.79    0
+snow only                    1.5     0.03   1.0     8.8    1.7   0.79    0
 tyre tracks                  1.5     0.03   0.10    387    1.7   0.79    0
 pole shadow (8 rows)         1.2     -0.02  14      8.4    1.7   0.85    0
-shadow band (60 rows)        4.0     0.03   72      8.1    0.42  0.58    0
+shadow band (60 rows)        4.5     0.21   72      8.1    0.38  0.57    0
 thin lines every 40 px       14      0.75   4.7     8.3    1.8   0.63    0
 smooth tiles (two waves)     74      0.50   6.3     256    0.08  0.95    0
-brick                        3.9     -0.08  0.23    575    0.48  0.56    0
+brick                        1.6     0.32   0.23    575    1.3   0.56    0
 brick rotated 90 degrees     9.0     0.26   4.3     46     1.2   0.79    0
 gravel                       1.4     0.00   1.2     6.1    1.7   0.82    0
-grass                        1.3     0.04   1.0     6.9    1.7   0.69    0
+grass                        1.9     0.01   1.0     6.9    1.1   0.69    0
 ===========================  ======  =====  ======  =====  ====  ======  =====
 
 Limits: the travel direction must be within about 15-20 degrees of the given axis; a
@@ -126,7 +132,9 @@ a square wave across the road (weak harmonics: 1/9) and reads as ripples: mask i
 out. The score is a transparent stand-in for a classifier trained on labelled frames.
 """
 
+import functools
 import math
+import typing
 
 import cv2
 import numpy as np
@@ -148,8 +156,11 @@ FLATTEN_SIGMA_PER_WAVELENGTH = 0.5
 #: The profile FFT is zero-padded to this multiple of the region length (then to a
 #: power of 2) so the parabolic peak refinement is accurate to well under 1 %.
 PADDING_FACTOR = 8
+#: A strip agrees with the dominant peak when its own power there is at least this
+#: many times its own octave background (a random spectrum: exp(-4 ln 2) = 6 %).
+STRIP_PEAK_RATIO = 4.0
 #: Largest number of spectral local maxima (the strongest) tried as the dominant peak.
-MAX_PEAK_CANDIDATES = 24
+MAX_PEAK_CANDIDATES = 12
 #: A subharmonic (f/2 ... f/MAX_SUBHARMONIC) of the best peak is taken as the
 #: fundamental when it has at least SUBHARMONIC_POWER of the peak's power and stands
 #: at least SUBHARMONIC_RATIO as high above its background: 3-px lines every 40 px
@@ -178,10 +189,10 @@ RING_RATIO = 1.1
 #: much a partial one costs. The limits sit between the values measured on 480 x 640
 #: regions (default band; the numbers in the module docstring's table):
 #:
-#: - peak_to_background 5 -> 30: random texture 1.3-1.7, brick 4-9, ripples 60-340
-#:   (15 for faint ripples of 4 % contrast);
-#: - autocorrelation 0.15 -> 0.45: random texture and shadow bands below 0.05, rotated
-#:   brick 0.26, ripples 0.71-0.73;
+#: - peak_to_background 5 -> 30: random texture 1.3-1.9, brick 1.6-9, a shadow band
+#:   4.5, ripples 60-340 (15 for faint ripples of 4 % contrast);
+#: - autocorrelation 0.15 -> 0.45: random texture and a pole's shadow below 0.05, a
+#:   wide shadow band 0.21, brick 0.26-0.32, ripples 0.71-0.73;
 #: - orientation_ratio 1.5 -> 4: isotropic texture 0.8-1.2, ripples 6-7;
 #: - band_energy 0.3 -> 0.6 and ripple_count 2.5 -> 4: weak cues, low weights;
 #: - harmonicity veto 0.5 -> 1: sinusoids below 0.1, a saw-tooth 0.4, thin lines 1.8,
@@ -229,8 +240,8 @@ def ripple_features(gray, *, pixel_size_m=None, band_m=(0.2, 1.5), band_px=None,
     dict
         ``band_energy``, ``peak_to_background``, ``wavelength_px`` [px],
         ``wavelength_m`` [m] or None, ``autocorrelation``, ``orientation_ratio``,
-        ``cross_periodicity``, ``harmonicity``, ``ripple_count``, ``wave_angle_deg``
-        [deg], ``band_px`` (the band used [px]) and ``length_px`` (the region's
+        ``cross_periodicity``, ``harmonicity``, ``strip_agreement``,
+        ``ripple_count``, ``wave_angle_deg`` [deg], ``band_px`` (the band used [px]) and ``length_px`` (the region's
         length along the road [px]); see the module docstring.
 
     Raises
@@ -255,6 +266,7 @@ def ripple_features(gray, *, pixel_size_m=None, band_m=(0.2, 1.5), band_px=None,
         "orientation_ratio": plane["orientation_ratio"],
         "cross_periodicity": plane["cross_periodicity"],
         "harmonicity": along["harmonicity"],
+        "strip_agreement": along["strip_agreement"],
         "ripple_count": n_rows / wavelength,
         "wave_angle_deg": plane["wave_angle_deg"],
         "band_px": (lam_lo, lam_hi),
@@ -366,10 +378,10 @@ def _band(n_rows, pixel_size_m, band_m, band_px):
 def _smooth_large(image, sigma):
     """Gaussian blur of a large sigma [px], computed on a downsampled copy for speed.
 
-    Downsampling by sigma/6 keeps the blur at 6 coarse pixels, which removes what the
-    area averaging aliases; the result is interpolated back to full size.
+    Downsampling by sigma/3 keeps the blur at 3 coarse pixels, which still removes
+    what the area averaging aliases; the result is interpolated back to full size.
     """
-    factor = max(1, int(sigma / 6.0))
+    factor = max(1, int(sigma / 3.0))
     n_rows, n_cols = image.shape
     small = cv2.resize(image, (max(1, round(n_cols / factor)), max(1, round(n_rows / factor))),
                        interpolation=cv2.INTER_AREA)
@@ -443,20 +455,44 @@ def _along_road(flat, weight, lam_lo, lam_hi):
     # falls to 0 at the full length.
     max_lag = n_rows // 2 + 1
     acf = np.fft.irfft(power, n=nfft)[:max_lag]
-    acf_window = np.fft.irfft(np.abs(np.fft.rfft(window, n=nfft)) ** 2, n=nfft)[:max_lag]
+    acf_window = _window_autocorrelation(n_rows, nfft)[:max_lag]
     acf = acf / acf_window
     acf = acf / acf[0] if acf[0] > 0 else np.zeros_like(acf)
     lag = 1.0 / f0
     near = slice(max(1, math.floor(0.75 * lag)), min(max_lag, math.ceil(1.25 * lag) + 1))
 
+    # Each covered strip's own peak at k0 over its own octave background: ripples
+    # cross the whole road, so every strip sees them; a chance peak of the mean
+    # spectrum is in few strips.
+    lo, hi = np.searchsorted(freqs, [freqs[k0] / 2, 2 * freqs[k0]])
+    around = np.arange(lo, hi, PADDING_FACTOR)
+    around = around[np.abs(freqs[around] - freqs[k0]) > lobe]
+    used_strips = strip_weight > 0
+    agreement = 0.0
+    if around.size and used_strips.any():
+        strip_power = spectra[used_strips][:, np.append(around, k0)]
+        strip_power = strip_power.real ** 2 + strip_power.imag ** 2
+        strip_background = np.median(strip_power[:, :-1], axis=1)
+        agreement = float(np.mean(strip_power[:, -1] >= STRIP_PEAK_RATIO * strip_background))
+
     total = float(power[1:].sum())
     return {
+        "strip_agreement": agreement,
         "wavelength_px": float(lag),
         "band_energy": float(power[in_band].sum()) / total if total > 0 else 0.0,
         "peak_to_background": float(power[k0]) / background if background > 0 else 0.0,
         "harmonicity": harmonics / fundamental if fundamental > 0 else 0.0,
         "autocorrelation": float(acf[near].max()),
     }
+
+
+@functools.lru_cache(maxsize=32)
+def _window_autocorrelation(n_rows, nfft):
+    """Autocorrelation of the Hann window of ``n_rows`` samples, zero-padded to nfft."""
+    window = np.hanning(n_rows)
+    acf = np.fft.irfft(np.abs(np.fft.rfft(window, n=nfft)) ** 2, n=nfft)
+    acf.flags.writeable = False
+    return acf
 
 
 def _octave_background(power, freqs, k, lobe, step=1):
@@ -505,35 +541,20 @@ def _dominant_peak(power, freqs, in_band, lobe):
 def _plane(flat, weight, lam_lo, lam_hi):
     """Features of the 2-D power spectrum in the band's annulus (see the module docstring)."""
     n_rows, n_cols = flat.shape
-    window = (np.hanning(n_rows)[:, None] * np.hanning(n_cols)[None, :]).astype(np.float32)
-    # Zero-padding to sizes with small prime factors: a prime side (a mask's bounding
-    # box can have one) makes the DFT several times slower.
-    pad_rows, pad_cols = cv2.getOptimalDFTSize(n_rows), cv2.getOptimalDFTSize(n_cols)
-    padded = np.zeros((pad_rows, pad_cols), np.float32)
-    padded[:n_rows, :n_cols] = flat * weight * window
+    grid = _plane_grid(n_rows, n_cols, lam_lo, lam_hi)
+    padded = np.zeros(grid.padded_shape, np.float32)
+    padded[:n_rows, :n_cols] = flat * weight * grid.window
     dft = cv2.dft(padded, flags=cv2.DFT_COMPLEX_OUTPUT)
-
-    # Only wave numbers up to the band's top are needed: a block around DC, in
-    # centred order, so the 3 x 3 smoothing sees true neighbours.
-    f_hi, f_lo = 1.0 / lam_lo, 1.0 / lam_hi
-    ky = min((pad_rows - 1) // 2, math.ceil(f_hi * pad_rows))
-    kx = min((pad_cols - 1) // 2, math.ceil(f_hi * pad_cols))
-    iy, ix = np.arange(-ky, ky + 1), np.arange(-kx, kx + 1)
-    block = dft[np.ix_(iy % pad_rows, ix % pad_cols)]
+    block = dft[grid.block]
     power = block[..., 0] ** 2 + block[..., 1] ** 2
-    fy, fx = (iy / pad_rows)[:, None], (ix / pad_cols)[None, :]
-    radius = np.hypot(fx, fy)
-    # Angle of the wave vector from the travel axis, folded to [-90, 90) [deg]:
-    # power at k and -k is the same.
-    angle = (np.degrees(np.arctan2(fx, fy)) + 90.0) % 180.0 - 90.0
-    annulus = (radius >= f_lo) & (radius <= f_hi)
-    along = annulus & (np.abs(angle) <= ALONG_SECTOR_DEG)
-    across = annulus & (np.abs(angle) >= 90.0 - ALONG_SECTOR_DEG)
-    across_energy = float(power[across].sum())
-    orientation = float(power[along].sum()) / across_energy if across_energy > 0 else math.inf
+    fx, fy, radius, angle, annulus = grid.fx, grid.fy, grid.radius, grid.angle, grid.annulus
+    f_hi, f_lo = 1.0 / lam_lo, 1.0 / lam_hi
+    across_energy = float(power[grid.across].sum())
+    orientation = (float(power[grid.along].sum()) / across_energy if across_energy > 0
+                   else math.inf)
 
     white = cv2.blur(_whiten(power, radius, annulus, f_lo, f_hi, n_rows, n_cols), (3, 3))
-    candidates = np.flatnonzero(along)
+    candidates = grid.along_flat
     peak = candidates[np.argmax(white.ravel()[candidates])]
     peak_angle = float(angle.ravel()[peak])
     off_angle = np.abs((angle - peak_angle + 90.0) % 180.0 - 90.0)
@@ -546,6 +567,53 @@ def _plane(flat, weight, lam_lo, lam_hi):
         "cross_periodicity": float(white[elsewhere].max()) if elsewhere.any() else 0.0,
         "wave_angle_deg": peak_angle,
     }
+
+
+class _PlaneGrid(typing.NamedTuple):
+    """Wave-number geometry of a region size and band, shared by its frames."""
+
+    window: np.ndarray
+    padded_shape: tuple
+    block: tuple
+    fx: np.ndarray
+    fy: np.ndarray
+    radius: np.ndarray
+    angle: np.ndarray
+    annulus: np.ndarray
+    along: np.ndarray
+    across: np.ndarray
+    along_flat: np.ndarray
+
+
+@functools.lru_cache(maxsize=32)
+def _plane_grid(n_rows, n_cols, lam_lo, lam_hi):
+    """The 2-D spectrum's window, padding, wave-number block and sectors (cached).
+
+    A camera's top view has the same size in every frame, so this is computed once.
+    """
+    window = (np.hanning(n_rows)[:, None] * np.hanning(n_cols)[None, :]).astype(np.float32)
+    # Zero-padding to sizes with small prime factors: a prime side (a mask's bounding
+    # box can have one) makes the DFT several times slower.
+    pad_rows, pad_cols = cv2.getOptimalDFTSize(n_rows), cv2.getOptimalDFTSize(n_cols)
+    # Only wave numbers up to the band's top are needed: a block around DC, in
+    # centred order, so the 3 x 3 smoothing sees true neighbours.
+    f_hi, f_lo = 1.0 / lam_lo, 1.0 / lam_hi
+    ky = min((pad_rows - 1) // 2, math.ceil(f_hi * pad_rows))
+    kx = min((pad_cols - 1) // 2, math.ceil(f_hi * pad_cols))
+    iy, ix = np.arange(-ky, ky + 1), np.arange(-kx, kx + 1)
+    fy, fx = (iy / pad_rows)[:, None], (ix / pad_cols)[None, :]
+    radius = np.hypot(fx, fy)
+    # Angle of the wave vector from the travel axis, folded to [-90, 90) [deg]:
+    # power at k and -k is the same.
+    angle = (np.degrees(np.arctan2(fx, fy)) + 90.0) % 180.0 - 90.0
+    annulus = (radius >= f_lo) & (radius <= f_hi)
+    along = annulus & (np.abs(angle) <= ALONG_SECTOR_DEG)
+    across = annulus & (np.abs(angle) >= 90.0 - ALONG_SECTOR_DEG)
+    arrays = [window, fx, fy, radius, angle, annulus, along, across]
+    for array in arrays:
+        array.flags.writeable = False
+    return _PlaneGrid(window, (pad_rows, pad_cols), np.ix_(iy % pad_rows, ix % pad_cols),
+                      fx, fy, radius, angle, annulus, along, across, np.flatnonzero(along))
 
 
 def _whiten(power, radius, annulus, f_lo, f_hi, n_rows, n_cols):

@@ -76,8 +76,8 @@ EVIDENCE_JPEG_QUALITY = 90
 #: Feature columns of ``ripple_frame_results``: keys of
 #: :func:`features.ripple_features` stored per frame.
 FEATURE_COLUMNS = ("peak_to_background", "autocorrelation", "orientation_ratio",
-                   "cross_periodicity", "harmonicity", "band_energy", "ripple_count",
-                   "wave_angle_deg")
+                   "cross_periodicity", "harmonicity", "band_energy", "strip_agreement",
+                   "ripple_count", "wave_angle_deg")
 #: Columns :func:`ripple_timeline` needs.
 TIMELINE_INPUT_COLUMNS = ("captured_at", "frame_ok", "ripple_score", "wavelength_m",
                           "wavelength_px")
