@@ -21,6 +21,7 @@ and the across-road axis along the columns.
 """
 
 import dataclasses
+import functools
 import math
 
 import cv2
@@ -117,6 +118,12 @@ class CameraCalibration:
                 and all(np.array_equal(getattr(self, name), getattr(other, name))
                         for name in ("image_points_px", "road_points_m",
                                      "road_polygon_px", "travel_direction")))
+
+    def __hash__(self):
+        # By value, like __eq__, so per-camera geometry can be cached (top_view).
+        return hash((self.image_size_px,) + tuple(
+            getattr(self, name).tobytes() for name in
+            ("image_points_px", "road_points_m", "road_polygon_px", "travel_direction")))
 
     def road_to_image(self, image_size_px=None):
         """Homography from road-aligned coordinates [m] to image pixels [px].
@@ -250,10 +257,29 @@ def top_view(gray, calibration, *, shortest_wavelength_m=0.2,
     ValueError
         If no part of the road region is resolvable at this frame size.
     """
+    height, width = gray.shape[:2]
+    plan = _top_view_plan(calibration, (width, height), float(shortest_wavelength_m),
+                          float(px_per_wavelength), float(min_image_px_per_wavelength),
+                          float(max_length_m))
+    flat = gray.astype(np.float32) if gray.dtype != np.float32 else gray
+    # Linear interpolation: the top view samples at most as densely as the frame in
+    # the resolvable part, so nothing aliases there; farther road is masked out.
+    image = cv2.warpPerspective(flat, plan.top_to_image, plan.mask.shape[::-1],
+                                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                borderMode=cv2.BORDER_REPLICATE)
+    return dataclasses.replace(plan, image=image)
+
+
+@functools.lru_cache(maxsize=64)
+def _top_view_plan(calibration, size, shortest_wavelength_m, px_per_wavelength,
+                   min_image_px_per_wavelength, max_length_m):
+    """The geometry of a camera's top view at one frame size (a TopView without image).
+
+    A camera's frames all share it, so it is computed once per camera and size.
+    """
     if shortest_wavelength_m <= 0 or px_per_wavelength <= 0:
         raise ValueError("the shortest wavelength and px_per_wavelength must be positive")
-    height, width = gray.shape[:2]
-    size = (width, height)
+    width, height = size
     homography = calibration.road_to_image(size)
     polygon = calibration.polygon_px(size)
     across_range, near, far = road_extent_m(calibration, size, shortest_wavelength_m,
@@ -275,12 +301,6 @@ def top_view(gray, calibration, *, shortest_wavelength_m=0.2,
     n_rows = max(1, math.ceil((far - near) / pixel))
     top_to_road = np.array([[pixel, 0.0, across_range[0]], [0.0, pixel, near], [0, 0, 1]])
     top_to_image = homography @ top_to_road
-    flat = gray.astype(np.float32) if gray.dtype != np.float32 else gray
-    # Linear interpolation: the top view samples at most as densely as the frame in
-    # the resolvable part, so nothing aliases there; farther road is masked out.
-    image = cv2.warpPerspective(flat, top_to_image, (n_cols, n_rows),
-                                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                borderMode=cv2.BORDER_REPLICATE)
 
     inside = np.zeros((height, width), np.uint8)
     cv2.fillPoly(inside, [np.round(polygon).astype(np.int32)], 1)
@@ -291,7 +311,9 @@ def top_view(gray, calibration, *, shortest_wavelength_m=0.2,
     cols = across_range[0] + (np.arange(n_cols) + 0.5) * pixel
     density = along_road_px_per_m(homography, cols[None, :], rows[:, None])
     mask &= np.nan_to_num(density) * shortest_wavelength_m >= min_image_px_per_wavelength
-    return TopView(image=image, mask=mask, pixel_size_m=pixel, along_range_m=(near, far),
+    mask.flags.writeable = False
+    top_to_image.flags.writeable = False
+    return TopView(image=None, mask=mask, pixel_size_m=pixel, along_range_m=(near, far),
                    across_range_m=across_range, top_to_image=top_to_image)
 
 

@@ -30,6 +30,7 @@
    the crest spacing on the road (calibrated frames only).
 """
 
+import functools
 import math
 import pathlib
 
@@ -66,6 +67,8 @@ UNCALIBRATED_VIEW_PX = (192, 256)
 #: Uncalibrated analysis windows as (start, end) fractions of the road view's length,
 #: from the near end: the near half, the middle and the whole view.
 UNCALIBRATED_WINDOWS = ((0.0, 0.5), (0.25, 0.75), (0.0, 1.0))
+#: From this many files analyze_paths uses processes instead of threads.
+PROCESS_POOL_MIN_FRAMES = 8
 #: OpenCV's flags for a grey decode at each reduction.
 _REDUCED_GREY = {1: cv2.IMREAD_GRAYSCALE, 2: cv2.IMREAD_REDUCED_GRAYSCALE_2,
                  4: cv2.IMREAD_REDUCED_GRAYSCALE_4, 8: cv2.IMREAD_REDUCED_GRAYSCALE_8}
@@ -194,6 +197,13 @@ def working_reduction(image_size_px, calibration=None, band_m=ROAD_BAND_M):
     int
         1, 2, 4 or 8.
     """
+    return _working_reduction(tuple(int(v) for v in image_size_px), calibration,
+                              tuple(float(v) for v in band_m))
+
+
+@functools.lru_cache(maxsize=64)
+def _working_reduction(image_size_px, calibration, band_m):
+    """:func:`working_reduction`, cached: a camera's frames share it."""
     long_side = max(image_size_px)
     if calibration is None:
         return next((r for r in REDUCTIONS if long_side / r >= WORKING_LONG_SIDE_PX), 1)
@@ -280,9 +290,9 @@ def analyze_path(path, calibration=None, *, model=None, band_m=ROAD_BAND_M):
 
 def analyze_paths(paths, calibration=None, *, model=None, band_m=ROAD_BAND_M,
                   workers=None, progress=None):
-    """:func:`analyze_path` on many files in parallel threads, results in input order.
+    """:func:`analyze_path` on many files in parallel, results in input order.
 
-    OpenCV and NumPy release the GIL in the heavy steps, so threads use the cores.
+    From :data:`PROCESS_POOL_MIN_FRAMES` files on a process pool, below on threads.
 
     Parameters
     ----------
@@ -291,7 +301,7 @@ def analyze_paths(paths, calibration=None, *, model=None, band_m=ROAD_BAND_M,
     calibration, model, band_m
         As for :func:`analyze_frame`.
     workers : int, optional
-        Threads; default the number of CPUs.
+        Processes or threads; default the number of CPUs.
     progress : callable, optional
         Called with (done, total) after each frame.
 
@@ -299,10 +309,15 @@ def analyze_paths(paths, calibration=None, *, model=None, band_m=ROAD_BAND_M,
     -------
     list of dict
     """
+    paths = [str(path) for path in paths]
     model = presence.default_model() if model is None else model
-    return ordered_map(
-        lambda path: analyze_path(path, calibration, model=model, band_m=band_m),
-        paths, workers=workers, progress=progress)
+    # The analysis is many small NumPy steps that hold the GIL between OpenCV calls:
+    # threads barely scale, processes do. A process pool costs a fork and pickling
+    # the model and calibration once per frame, worth it from a few frames per worker.
+    task = functools.partial(analyze_path, calibration=calibration, model=model,
+                             band_m=band_m)
+    return ordered_map(task, paths, workers=workers, progress=progress,
+                       processes=len(paths) >= PROCESS_POOL_MIN_FRAMES)
 
 
 def working_grey(image, size_px=None):

@@ -50,6 +50,8 @@ roadside camera looking along the road (perspective narrows the road upwards; th
 bottom 5 % is left out, where the camera's housing and time stamps often are).
 """
 
+import functools
+import math
 from dataclasses import dataclass, field
 
 import cv2
@@ -111,6 +113,10 @@ OCCLUSION_BLUR_PX = 1.0
 OCCLUSION_MORPHOLOGY_PX = 5
 #: Above this share of the road region covered by one occluding blob the frame fails.
 MAX_OCCLUDED_FRACTION = 0.10
+#: Margin kept around the road's bounding box, in pixels of the reference size
+#: [px]: more than the reach of the checks' filters (blur, Sobel, edge window and
+#: morphology, about 24 px there).
+CROP_MARGIN_PX = 32
 #: Default road region: a trapezoid, corners as (x, y) fractions of the frame's width
 #: and height, clockwise from the top left.
 DEFAULT_ROAD_POLYGON = ((0.35, 0.50), (0.65, 0.50), (0.90, 0.95), (0.10, 0.95))
@@ -154,6 +160,14 @@ def default_road_mask(height, width):
     mask = np.zeros((height, width), np.uint8)
     cv2.fillPoly(mask, [np.round(corners).astype(np.int32)], 1)
     return mask.astype(bool)
+
+
+@functools.lru_cache(maxsize=8)
+def _default_road_mask(height, width):
+    """:func:`default_road_mask`, cached and read-only: most frames share a size."""
+    mask = default_road_mask(height, width)
+    mask.flags.writeable = False
+    return mask
 
 
 def assess_frame(image, road_mask=None, *, min_mean_luminance=MIN_MEAN_LUMINANCE,
@@ -206,15 +220,19 @@ def assess_frame(image, road_mask=None, *, min_mean_luminance=MIN_MEAN_LUMINANCE
         On a bad shape or an empty road mask.
     """
     luminance, road = _luminance_and_road(image, road_mask)
-    values = luminance[road].astype(np.float64)
-    mean = float(values.mean())
+    scale = REFERENCE_LONG_SIDE_PX / max(luminance.shape)
+    luminance, road = _crop_to_road(luminance, road, math.ceil(CROP_MARGIN_PX / min(scale, 1.0)))
+    road_u8 = road.astype(np.uint8)
+    # cv2.meanStdDev sums in double precision over the mask, without a copy.
+    mean, std = (float(v[0, 0]) for v in cv2.meanStdDev(luminance, mask=road_u8))
+    saturated = cv2.countNonZero((luminance >= saturation_level).view(np.uint8) & road_u8)
     metrics = {
         "mean_luminance": mean,
-        "saturated_fraction": float(np.mean(values >= saturation_level)),
-        "rms_contrast": float(values.std() / mean) if mean > 0 else 0.0,
+        "saturated_fraction": saturated / float(cv2.countNonZero(road_u8)),
+        "rms_contrast": std / mean if mean > 0 else 0.0,
     }
 
-    small, small_road = _reference_size(luminance, road)
+    small, small_road = _reference_size(luminance, road, scale)
     metrics["laplacian_variance"] = _laplacian_variance(small, small_road)
     metrics["occluded_fraction"] = _occluded_fraction(
         *_reduce(small, small_road, OCCLUSION_REDUCTION), occlusion_brightness, occlusion_edge_gradient,
@@ -255,7 +273,7 @@ def _luminance_and_road(image, road_mask):
     else:
         raise ValueError(f"the frame must be grey (H, W) or BGR (H, W, 3), got {image.shape}")
     if road_mask is None:
-        road = default_road_mask(*luminance.shape)
+        road = _default_road_mask(*luminance.shape)
     else:
         road = np.asarray(road_mask) != 0
         if road.shape != luminance.shape:
@@ -266,10 +284,21 @@ def _luminance_and_road(image, road_mask):
     return luminance, road
 
 
-def _reference_size(luminance, road):
-    """Luminance (float32) and road mask reduced to the reference long side when larger."""
+def _crop_to_road(luminance, road, margin):
+    """Luminance and mask cropped to the road's bounding box plus ``margin`` [px].
+
+    The checks only read road pixels; the margin (more than the filters' reach)
+    keeps their neighbourhoods, so cropping changes little but the cost.
+    """
+    x, y, w, h = cv2.boundingRect(road.astype(np.uint8))
+    rows = slice(max(0, y - margin), min(road.shape[0], y + h + margin))
+    cols = slice(max(0, x - margin), min(road.shape[1], x + w + margin))
+    return luminance[rows, cols], road[rows, cols]
+
+
+def _reference_size(luminance, road, scale):
+    """Luminance (float32) and road mask reduced by ``scale`` when it is below 1."""
     height, width = luminance.shape
-    scale = REFERENCE_LONG_SIDE_PX / max(height, width)
     if scale >= 1.0:
         return luminance.astype(np.float32), road
     size = (max(1, round(width * scale)), max(1, round(height * scale)))
@@ -293,11 +322,15 @@ def _reduce(luminance, road, factor):
 
 def _laplacian_variance(luminance, road):
     """Variance of the 3 x 3 Laplacian over the road, luminance scaled to REFERENCE_MEAN."""
-    mean = float(luminance[road].mean())
+    road_u8 = road.astype(np.uint8)
+    mean = cv2.mean(luminance, mask=road_u8)[0]
     if mean <= 0:
         return 0.0
-    laplacian = cv2.Laplacian(luminance * (REFERENCE_MEAN / mean), cv2.CV_32F, ksize=1)
-    return float(laplacian[road].astype(np.float64).var())
+    # The Laplacian is linear: scaling its variance by (REFERENCE_MEAN / mean)^2 is
+    # scaling the luminance first, without the image-sized product.
+    laplacian = cv2.Laplacian(luminance, cv2.CV_32F, ksize=1)
+    std = cv2.meanStdDev(laplacian, mask=road_u8)[1][0, 0]
+    return float((std * REFERENCE_MEAN / mean) ** 2)
 
 
 def _occluded_fraction(luminance, road, brightness, edge_gradient, edge_density):
