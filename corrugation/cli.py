@@ -59,19 +59,21 @@ def _warn(message):
     print(f"corrugation: warning: {message}", file=sys.stderr)
 
 
-def _progress(label):
+def _progress(label, unit="runs"):
     """Progress on stderr, about every tenth of the work."""
     started = time.perf_counter()
 
     def report(done, total):
         if done == total or done % max(1, total // 10) == 0:
-            print(f"{label}: {done}/{total} runs, {time.perf_counter() - started:.1f} s",
+            print(f"{label}: {done}/{total} {unit}, {time.perf_counter() - started:.1f} s",
                   file=sys.stderr, flush=True)
     return report
 
 
 def _json(obj):
     def default(value):
+        if hasattr(value, "isoformat"):  # datetime, date, pandas.Timestamp
+            return value.isoformat()
         if hasattr(value, "item"):
             return value.item()
         raise TypeError(f"not JSON serialisable: {type(value).__name__}")
@@ -512,6 +514,108 @@ def cmd_detect(args):
     return 0
 
 
+#: Frames of a day from which ``ripples`` reports its progress on stderr.
+RIPPLES_PROGRESS_FRAMES = 20
+
+
+def _date(text):
+    """argparse type: a ``YYYY-MM-DD`` calendar date."""
+    import datetime
+    try:
+        if not re.fullmatch(r"\d{4}-\d{2}-\d{2}", text):
+            raise ValueError
+        return datetime.date.fromisoformat(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a YYYY-MM-DD date: {text!r}") from None
+
+
+def _local_time(instant, zone):
+    """A timeline instant as the site's local clock time, or "-"."""
+    return "-" if instant is None else f"{instant.tz_convert(zone):%H:%M %Z}"
+
+
+def cmd_ripples(args):
+    import shlex
+
+    from corrugation.pipeline import sites as site_configs
+    from corrugation.pipeline.vision import presence, timeline
+
+    home, db = _paths(args)
+    site = site_configs.get_site(home, args.site)
+    camera = args.camera
+    # As ingest: a site that lists cameras takes only those; one that lists none
+    # (a fresh ``sites add``) takes any camera id its photos were ingested under.
+    if site.cameras and camera not in site.cameras:
+        raise UserError(f"site {site.id} has no camera {camera!r} "
+                        f"(cameras: {', '.join(site.cameras)})")
+    history = "".join(f" --{flag} {shlex.quote(value)}"
+                      for flag, value in (("home", args.home), ("db", args.db)) if value)
+    ingest_hint = (f"corrugation ingest photos DIR --site {site.id} --camera "
+                   f"{shlex.quote(camera)}{history}")
+    if not db.is_file():
+        raise UserError(f"no history at {db} yet: ingest the camera's frames first "
+                        f"({ingest_hint})")
+    model = presence.load_model(args.model) if args.model else None
+    calibration = site.calibrations.get(camera)
+    report = None if args.json else _progress("ripples", unit="frames")
+
+    def progress(done, total):
+        if report is not None and total >= RIPPLES_PROGRESS_FRAMES:
+            report(done, total)
+
+    summary = timeline.analyze_camera_day(
+        db, site.id, camera, args.date, timezone=site.timezone, calibration=calibration,
+        model=model, evidence_dir=args.evidence_dir, progress=progress)
+    if args.json:
+        _json(summary)
+        return 0
+    zone = site.timezone
+    day = summary["local_date"].isoformat()
+    print(f"{site.id} camera {camera}, {day} ({summary['timezone']} local day): "
+          + ("calibrated analysis (wavelengths in m)" if summary["calibrated"] else
+             "uncalibrated analysis (wavelengths in px; calibrate the camera for metres"
+             " with corrugation calibrate)"))
+    if not summary["frames"]:
+        print(f"  no frames of camera {camera} on {day} in {db}: ingest them first:")
+        print(f"  {ingest_hint}")
+        return 0
+    onset = _local_time(summary["onset_at"], zone)
+    if summary["onset_at"] is None:
+        onset = "none (no sustained ripple presence)"
+    elif summary["present_from_start"]:
+        onset += " (ripples already at the day's first usable frame)"
+    growth = _local_time(summary["growth_stop_at"], zone)
+    if summary["growth_stop_at"] is None and summary["onset_at"] is not None:
+        growth = "not reached (the score was still rising at the last frame)"
+    peak = ("-" if summary["peak_at"] is None else
+            f"{_local_time(summary['peak_at'], zone)}, smoothed score "
+            f"{summary['max_score']:.2f}")
+    unit = "m" if summary["calibrated"] else "px"
+    wavelength = summary[f"wavelength_{unit}"]
+    rows = [("frames", f"{summary['frames']} ({summary['frames_ok']} passed QC, "
+                       f"{summary['frames_present']} with ripples)"),
+            ("onset", onset), ("growth stop", growth), ("peak", peak),
+            ("wavelength", "- (no frame with ripples)" if wavelength is None
+             else f"{wavelength:.2f} {unit}" if unit == "m" else f"{wavelength:.1f} px"),
+            ("model", summary["model_version"])]
+    width = max(len(name) for name, _ in rows)
+    for name, value in rows:
+        print(f"  {name:<{width}}  {value}")
+    roles = {item["image"]: " + ".join(item["roles"]).replace("_", " ")
+             for item in summary["evidence"]}
+    print("evidence frames:" if summary["evidence_paths"] else "evidence frames: none")
+    for path in summary["evidence_paths"]:
+        print(f"  {path} ({roles.get(path, '')})")
+    sql_camera = camera.replace("'", "''")
+    where = f"site_id = '{site.id}' AND camera_id = '{sql_camera}' AND local_date = '{day}'"
+    print("per-frame results and the day row are in the history:")
+    print(f"  corrugation query \"SELECT captured_at, ripple_score, score_smooth, "
+          f"ripple_present FROM ripple_timeline WHERE {where} ORDER BY captured_at\""
+          f"{history}")
+    print(f"  corrugation query \"SELECT * FROM ripple_days WHERE {where}\"{history}")
+    return 0
+
+
 def cmd_train_detector(args):
     import datetime
 
@@ -609,7 +713,8 @@ def build_parser():
     qry = sub.add_parser("query", help="run read-only SQL on the history",
                          description="Run read-only SQL on the history: the views "
                          "weather_hourly, weather_daily, traffic_hourly, photos, "
-                         "ingest_runs, rejected_inputs (docs/SCHEMA.md).")
+                         "ripple_timeline, ripple_days, ingest_runs, rejected_inputs "
+                         "(docs/SCHEMA.md).")
     qry.add_argument("sql", help="SQL text, e.g. \"SELECT * FROM weather_daily LIMIT 5\"")
     qry.add_argument("--format", choices=("table", "csv", "json"), default="table")
     _home_arguments(qry)
@@ -676,6 +781,26 @@ def build_parser():
                      help="presence model file (default: the shipped one)")
     _home_arguments(det)
     det.set_defaults(handler=cmd_detect)
+
+    rip = sub.add_parser(
+        "ripples", help="a camera's day of ripple detections from the history",
+        description="Run the ripple detector on one camera's frames of one local day "
+        "(from the history's photos view), find the onset, growth stop and peak, draw "
+        "the evidence frames, and store the per-frame rows (view ripple_timeline) and "
+        "the day row (view ripple_days); re-running a day replaces its rows. A "
+        "calibrated camera gives wavelengths in metres, otherwise in pixels.")
+    rip.add_argument("--site", required=True, help="site id (see corrugation sites)")
+    rip.add_argument("--camera", required=True, help="camera id of the site")
+    rip.add_argument("--date", required=True, type=_date, metavar="YYYY-MM-DD",
+                     help="the site's local date")
+    rip.add_argument("--evidence-dir", metavar="DIR",
+                     help="where the evidence JPEGs go (default: beside the database, "
+                     "evidence/SITE/CAMERA/DATE)")
+    rip.add_argument("--model", metavar="PATH",
+                     help="presence model file (default: the shipped one)")
+    rip.add_argument("--json", action="store_true", help="print one JSON object")
+    _home_arguments(rip)
+    rip.set_defaults(handler=cmd_ripples)
 
     trn = sub.add_parser(
         "train-detector", help="fit the ripple-presence model on rendered frames",

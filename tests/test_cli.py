@@ -404,3 +404,135 @@ def test_train_detector_writes_a_loadable_model(capsys, tmp_path):
     assert code == 0 and f"wrote {out_path}" in out and "ROC AUC" in out
     model = presence.load_model(out_path)
     assert model.version == "test-1" and model.metadata["recipe"]["frames"] == 8
+
+
+#: The local day of the rendered frames for ripples, and their times [h]: ripples
+#: begin at 14:30 and are fully grown an hour later.
+RIPPLE_DAY = "2017-03-21"
+RIPPLE_HOURS = (14.0, 14.5, 15.0, 15.5, 16.0, 16.5)
+
+
+@pytest.fixture(scope="module")
+def ripple_frames(tmp_path_factory):
+    """A directory of six rendered 640x480 frames of one afternoon, and their camera's
+    exact calibration."""
+    import cv2
+
+    from corrugation.pipeline.vision import scenes, training
+    spec = scenes.SceneSpec(image_width_px=640, image_height_px=480,
+                            ripple_wavelength_m=0.5)
+    frames = scenes.render_day(spec, RIPPLE_HOURS, onset_hour=14.5, growth_hours=1.0)
+    folder = tmp_path_factory.mktemp("ripple-frames")
+    for hour, image, _ in frames:
+        minutes = round(hour * 60)
+        name = f"{RIPPLE_DAY.replace('-', '')}_{minutes // 60:02d}{minutes % 60:02d}00.jpg"
+        cv2.imwrite(str(folder / name), image)
+    return folder, training.truth_calibration(frames[0][2])
+
+
+def ingest_ripple_frames(capsys, folder):
+    code, out, err = run(capsys, "ingest", "photos", str(folder), "--site",
+                         "sapporo-tollgate", "--camera", "gate-north")
+    assert code == 0 and f"{len(RIPPLE_HOURS)} accepted" in out, err
+
+
+def ripples(capsys, *argv):
+    return run(capsys, "ripples", "--site", "sapporo-tollgate", "--camera", "gate-north",
+               *argv)
+
+
+def test_ripples_end_to_end(capsys, home, ripple_frames):
+    """ingest photos then ripples --json: counts, ISO times, evidence, rows in the views;
+    a rerun gives the same; the text output says uncalibrated and points to the views."""
+    import datetime
+    ingest_ripple_frames(capsys, ripple_frames[0])
+    code, out, err = ripples(capsys, "--date", RIPPLE_DAY, "--json")
+    assert code == 0 and err == ""
+    summary = json.loads(out)
+    keys = {"site_id", "camera_id", "local_date", "timezone", "frames", "frames_ok",
+            "frames_present", "onset_at", "present_from_start", "growth_stop_at",
+            "peak_at", "max_score", "wavelength_m", "wavelength_px", "calibrated",
+            "evidence", "evidence_paths", "model_version", "analysed_at"}
+    assert keys <= set(summary)
+    assert (summary["site_id"], summary["camera_id"], summary["local_date"],
+            summary["timezone"]) == ("sapporo-tollgate", "gate-north", RIPPLE_DAY,
+                                     "Asia/Tokyo")
+    n = len(RIPPLE_HOURS)
+    assert summary["frames"] == n
+    assert 0 < summary["frames_present"] <= summary["frames_ok"] <= n
+    assert summary["calibrated"] is False and summary["wavelength_m"] is None
+    assert summary["wavelength_px"] > 0
+    onset = datetime.datetime.fromisoformat(summary["onset_at"])
+    assert onset.tzinfo is not None and onset.date().isoformat() == RIPPLE_DAY
+    assert 0.5 <= summary["max_score"] <= 1
+    evidence = summary["evidence_paths"]
+    assert 1 <= len(evidence) <= 3 and all(os.path.isfile(p) for p in evidence)
+    assert all(p.startswith(str(home / "evidence" / "sapporo-tollgate" / "gate-north"))
+               for p in evidence)
+
+    counts = ("frames", "frames_ok", "frames_present", "onset_at", "evidence_paths")
+    code, out, _ = ripples(capsys, "--date", RIPPLE_DAY, "--json")
+    assert code == 0
+    assert {k: json.loads(out)[k] for k in counts} == {k: summary[k] for k in counts}
+    code, out, _ = run(capsys, "query", "SELECT (SELECT count(*) FROM ripple_timeline) "
+                       "AS frames, (SELECT count(*) FROM ripple_days) AS days",
+                       "--format", "json")
+    assert json.loads(out) == [{"frames": n, "days": 1}]
+
+    code, out, err = ripples(capsys, "--date", RIPPLE_DAY)
+    assert code == 0 and err == ""  # six frames: no progress lines
+    assert "uncalibrated analysis" in out
+    assert f"frames       {n} ({summary['frames_ok']} passed QC" in out
+    assert "JST" in out and " px" in out and evidence[0] in out
+    assert "ripple_timeline" in out and "ripple_days" in out and "corrugation query" in out
+
+
+def test_ripples_uses_the_camera_calibration(capsys, home, ripple_frames, tmp_path):
+    """A calibrated camera gives a calibrated analysis with the wavelength in metres;
+    --evidence-dir puts the evidence frames there."""
+    from corrugation.pipeline import sites
+    folder, calibration = ripple_frames
+    sites.write_calibration(home, "sapporo-tollgate", "gate-north", calibration)
+    ingest_ripple_frames(capsys, folder)
+    code, out, _ = ripples(capsys, "--date", RIPPLE_DAY, "--json",
+                           "--evidence-dir", str(tmp_path / "ev"))
+    summary = json.loads(out)
+    assert code == 0 and summary["calibrated"] is True
+    assert summary["wavelength_m"] == pytest.approx(0.5, rel=0.15)
+    assert summary["evidence_paths"] and all(
+        p.startswith(str(tmp_path / "ev")) for p in summary["evidence_paths"])
+    code, out, _ = ripples(capsys, "--date", RIPPLE_DAY)
+    assert code == 0 and "calibrated analysis (wavelengths in m)" in out
+    assert f"{summary['wavelength_m']:.2f} m" in out
+
+
+def test_ripples_day_without_frames(capsys, home, ripple_frames):
+    """A day with no frames is said plainly, with the ingest command, and exits 0."""
+    ingest_ripple_frames(capsys, ripple_frames[0])
+    code, out, err = ripples(capsys, "--date", "2017-03-20")
+    assert code == 0 and err == ""
+    assert "no frames of camera gate-north on 2017-03-20" in out
+    assert ("corrugation ingest photos DIR --site sapporo-tollgate --camera gate-north"
+            in out)
+    code, out, _ = ripples(capsys, "--date", "2017-03-20", "--json")
+    assert code == 0 and json.loads(out)["frames"] == 0
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--date", "21/03/2017"], "not a YYYY-MM-DD date: '21/03/2017'"),
+    (["--date", "2017-02-30"], "not a YYYY-MM-DD date"),
+    (["--date", RIPPLE_DAY, "--camera", "roof"],
+     "site sapporo-tollgate has no camera 'roof' (cameras: gate-north, gate-south)"),
+    (["--date", RIPPLE_DAY, "--site", "atlantis"], "unknown site 'atlantis'"),
+    (["--date", RIPPLE_DAY], "ingest the camera's frames first (corrugation ingest photos"),
+    (["--date", RIPPLE_DAY, "--model", "missing.json"], "not a readable model file"),
+])
+def test_ripples_user_errors(capsys, home, argv, message):
+    """Bad dates, unknown cameras or sites, no history, a bad model: one line, exit 2."""
+    if "--model" in argv:  # a history, so that the model is what fails
+        run(capsys, "ingest", "weather", str(weather_csv(home.parent / "w.csv")),
+            "--site", "sapporo-tollgate", "--format", "canonical")
+        argv = [str(home.parent / a) if a == "missing.json" else a for a in argv]
+    code, out, err = ripples(capsys, *argv)  # a later --site or --camera wins
+    assert code == 2 and out == ""
+    assert message in err and len(err.strip().splitlines()) == 1

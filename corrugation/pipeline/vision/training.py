@@ -9,8 +9,9 @@ ranges: other lighting (overcast skies and the low midwinter sun instead of clea
 late-winter days), camera heights, pitches, yaws and lenses in the gaps between and
 beyond the training ranges, wavelengths in the gaps between the training bands (the
 corrugation band 0.2-1.5 m is shared between the splits in alternating stretches),
-rougher and smoother snow with other texture seeds, more tyre tracks, other JPEG
-qualities and noise.
+rougher and smoother snow with other texture seeds. The clutter (tyre tracks,
+markings, poles, vehicles, falling snow, JPEG and noise) is drawn alike in both
+(:data:`CLUTTER`).
 
 Rendered roads have no paving, so :func:`paving_texture` adds negatives the renderer
 cannot make: procedural brick courses (staggered joints), square tiles and thin sharp
@@ -30,6 +31,16 @@ from corrugation.pipeline.vision import detect, features, frame_qc, scenes
 #: Per split: spec field -> range or choice (see the module docstring), plus
 #: ``rippled_share`` (share of frames with ripples) and ``seed_offset`` (added to
 #: the snow texture seed, so the splits never share a snow surface).
+#: What the road carries besides ripples, the same in both splits: the held-out
+#: split differs in what the issue names (lighting, camera, wavelengths, snow), not
+#: in the clutter.
+CLUTTER = {
+    "tire_track_count": [0, 2, 4, 6], "tire_track_darkness": (0.1, 0.35),
+    "lane_markings": [False, False, True], "pole_distance_m": [None, 8.0, 12.0],
+    "vehicle_count": [0, 0, 1], "snowfall_flakes_per_mpx": [0.0, 0.0, 300.0, 800.0],
+    "jpeg_quality": [60, 75, 90], "sensor_noise_dn": (1.0, 4.0),
+    "ripple_contrast": (0.25, 0.8),
+}
 SPLITS = {
     "train": {
         "camera_height_m": [(3.0, 4.0), (5.0, 6.0)],
@@ -38,12 +49,7 @@ SPLITS = {
         "camera_offset_m": (-1.0, 1.0), "hour": (11.5, 17.8),
         "day_of_year": (40, 90), "overcast": (0.0, 0.6),
         "ripple_wavelength_m": [(0.2, 0.3), (0.4, 0.55), (0.7, 0.9), (1.1, 1.3)],
-        "ripple_contrast": (0.25, 0.8),
-        "snow_roughness": (0.3, 0.7), "tire_track_count": [0, 2, 4],
-        "tire_track_darkness": (0.1, 0.35), "lane_markings": [False, False, True],
-        "pole_distance_m": [None, 8.0, 12.0], "vehicle_count": [0, 0, 1],
-        "snowfall_flakes_per_mpx": [0.0, 0.0, 300.0, 800.0],
-        "jpeg_quality": [70, 85, 95], "sensor_noise_dn": (1.0, 3.0),
+        "snow_roughness": (0.3, 0.7), **CLUTTER,
         "rippled_share": 0.5, "seed_offset": 0,
     },
     "heldout": {
@@ -54,12 +60,7 @@ SPLITS = {
         "camera_offset_m": [(-1.5, -1.0), (1.0, 1.5)], "hour": (11.0, 16.5),
         "day_of_year": [(1, 40), (340, 366)], "overcast": (0.6, 0.9),
         "ripple_wavelength_m": [(0.3, 0.4), (0.55, 0.7), (0.9, 1.1), (1.3, 1.5)],
-        "ripple_contrast": (0.25, 0.8),
-        "snow_roughness": [(0.1, 0.3), (0.7, 0.9)], "tire_track_count": [2, 4, 6],
-        "tire_track_darkness": (0.1, 0.35), "lane_markings": [False, True],
-        "pole_distance_m": [None, 10.0], "vehicle_count": [0, 1],
-        "snowfall_flakes_per_mpx": [0.0, 500.0],
-        "jpeg_quality": [60, 80, 90], "sensor_noise_dn": (2.0, 4.0),
+        "snow_roughness": [(0.1, 0.3), (0.7, 0.9)], **CLUTTER,
         "rippled_share": 0.5, "seed_offset": 1_000_000,
     },
 }

@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from corrugation.pipeline.vision import detect, scenes, training
+from corrugation.pipeline.vision import detect, presence, scenes, training
 
 #: The default camera at 1280 x 960 in the afternoon light, with tyre tracks and a pole.
 BASE = scenes.SceneSpec(hour=16.0, seed=3)
@@ -73,6 +73,11 @@ def test_real_textures_are_not_ripples(shared_data, name, rotate):
     assert result["ripple_present"] in (False, None)
     if result["frame_ok"]:
         assert result["ripple_score"] < 0.5
+    # Whatever frame QC says (brick's dense joints can read as an occluder), the
+    # presence model itself must not take the texture for ripples.
+    model = presence.default_model()
+    windows = detect.window_features(detect.road_windows(detect.working_grey(image)))
+    assert np.mean([model.score(f, "uncalibrated") for f, _ in windows]) < 0.5
 
 
 def test_night_frame_fails_qc_without_a_verdict():
@@ -127,3 +132,19 @@ def test_a_camera_looking_far_needs_the_full_frame():
     near_calibration = training.truth_calibration(render(0.5)[1])
     assert detect.working_reduction((1280, 960), near_calibration) == 2
     assert detect.working_reduction((1280, 960), far_calibration) == 1
+
+
+@pytest.mark.parametrize("name", ["brick", "gravel", "grass"])
+@pytest.mark.parametrize("rotate", [False, True], ids=["as is", "rotated"])
+@pytest.mark.parametrize("band_m", [(0.2, 0.71), (0.42, 1.5)], ids=["short", "long"])
+def test_real_textures_seen_as_a_calibrated_top_view_are_not_ripples(shared_data, name,
+                                                                     rotate, band_m):
+    """Brick, gravel and grass read as a 2.5 cm/px top view score below the threshold."""
+    from corrugation.pipeline.vision.features import ripple_features
+    image = cv2.imread(str(shared_data / "images" / "textures" / f"{name}.png"),
+                       cv2.IMREAD_GRAYSCALE)
+    if rotate:
+        image = np.ascontiguousarray(np.rot90(image))
+    features = ripple_features(image, pixel_size_m=0.025, band_m=band_m)
+    model = presence.default_model()
+    assert model.score(features, "calibrated") < model.threshold("calibrated")

@@ -12,9 +12,12 @@ def fake_features(rippled, rng):
     """Feature dicts drawn around ripple-like or smooth-like values."""
     if rippled:
         p2b, acf, orient = 10 ** rng.uniform(1.5, 3), rng.uniform(0.5, 0.95), 10 ** rng.uniform(0, 1)
+        agreement = rng.uniform(0.6, 1.0)
     else:
         p2b, acf, orient = 10 ** rng.uniform(0, 1.0), rng.uniform(-0.1, 0.3), 10 ** rng.uniform(-1, 0.2)
+        agreement = rng.uniform(0.0, 0.4)
     return {"peak_to_background": p2b, "autocorrelation": acf, "orientation_ratio": orient,
+            "strip_agreement": agreement,
             "cross_periodicity": 10 ** rng.uniform(0.8, 1.5), "harmonicity": rng.uniform(0, 0.5),
             "band_energy": rng.uniform(0.3, 0.9)}
 
