@@ -31,10 +31,15 @@ def test_calibrated_frame_finds_ripples_and_their_wavelength(wavelength_m):
     assert result["wavelength_px"] > 0
 
 
-@pytest.mark.parametrize("hour", [12.5, 16.0, 17.5])
-def test_smooth_road_with_tracks_and_a_pole_is_not_ripples(hour):
-    """Tyre tracks, a pole's shadow and snow texture alone do not read as ripples."""
-    image, truth = render(None, hour=hour)
+@pytest.mark.parametrize("changes", [
+    {"hour": 12.5}, {"hour": 16.0}, {"hour": 17.5},
+    {"lane_markings": True}, {"tire_track_count": 6, "tire_track_darkness": 0.4},
+    {"pole_distance_m": 6.0, "hour": 17.0}, {"snowfall_flakes_per_mpx": 800.0},
+], ids=["noon", "afternoon", "dusk", "lane markings", "six dark tracks",
+        "near pole's shadow", "falling snow"])
+def test_smooth_road_with_clutter_is_not_ripples(changes):
+    """Tyre tracks, markings, a pole's shadow, falling snow alone do not read as ripples."""
+    image, truth = render(None, **changes)
     result = detect.analyze_frame(image, training.truth_calibration(truth))
     assert result["frame_ok"]
     assert result["ripple_present"] is False and result["ripple_score"] < 0.5
