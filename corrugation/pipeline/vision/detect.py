@@ -109,12 +109,7 @@ def analyze_frame(image, calibration=None, *, model=None, band_m=ROAD_BAND_M,
     gray = working_grey(image, (round(original[0] / reduction), round(original[1] / reduction)))
     scale = original[0] / gray.shape[1]
     height, width = gray.shape
-    if calibration is not None:
-        road_mask = np.zeros((height, width), np.uint8)
-        polygon = calibration.polygon_px((width, height))
-        cv2.fillPoly(road_mask, [np.round(polygon).astype(np.int32)], 1)
-    else:
-        road_mask = None
+    road_mask = None if calibration is None else _road_mask(calibration, (width, height))
     quality = frame_qc.assess_frame(gray, road_mask)
     result = {"frame_ok": quality.ok, "reason": quality.reason, "ripple_present": None,
               "ripple_score": None, "wavelength_px": None, "wavelength_m": None,
@@ -340,6 +335,16 @@ def working_grey(image, size_px=None):
         image = cv2.resize(image, (max(1, size_px[0]), max(1, size_px[1])),
                            interpolation=cv2.INTER_AREA)
     return image
+
+
+@functools.lru_cache(maxsize=16)
+def _road_mask(calibration, size):
+    """The calibration's road polygon as a read-only bool mask of a frame size."""
+    mask = np.zeros(size[::-1], np.uint8)
+    cv2.fillPoly(mask, [np.round(calibration.polygon_px(size)).astype(np.int32)], 1)
+    mask = mask.astype(bool)
+    mask.flags.writeable = False
+    return mask
 
 
 def _calibrated_windows(gray, calibration, band_m):
