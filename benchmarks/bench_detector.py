@@ -15,10 +15,11 @@ Accuracy
 
 Speed
     Writes 1280 x 960 JPEG frames of the default camera, then, in one run and
-    alternating, times bare decoding (``cv2.imread`` in colour, full size) and the
-    detector (:func:`detect.analyze_paths`: reduced decode, QC, road views,
-    features, model), both on a thread pool of all CPUs, OpenCV's own threading off
-    so the pool alone uses the cores. Prints frames/s of both and their ratio.
+    alternating, times bare decoding (``cv2.imread`` in colour, full size, on a
+    thread pool: OpenCV's decoder releases the GIL) and the detector
+    (:func:`detect.analyze_paths`: reduced decode, QC, road views, features, model,
+    on its process pool), both with one worker per CPU and OpenCV's own threading
+    off so the pools alone use the cores. Prints frames/s of both and their ratio.
     Target: the detector at >= 70 % of decode-only throughput.
 """
 
@@ -119,7 +120,8 @@ def speed(n_files, repeats, workers):
                 timings[name].append(len(work) / (time.perf_counter() - started))
     decode_rate = statistics.median(timings["decode"])
     print(f"speed: {len(paths)} JPEG files of 1280 x 960, {repeats} passes each, {workers}"
-          f" threads, median of 3 alternating runs")
+          f" workers (decoding: threads; detector: analyze_paths' pool), median of 3"
+          f" alternating runs")
     print(f"  decode only (full size, colour) {decode_rate:8.1f} frames/s")
     for name in ("calibrated", "uncalibrated"):
         rate = statistics.median(timings[name])

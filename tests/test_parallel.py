@@ -17,7 +17,9 @@ def test_results_come_back_in_input_order_with_progress(processes):
     result = ordered_map(square, range(20), workers=2, processes=processes,
                          progress=lambda done, total: calls.append((done, total)))
     assert result == [x * x for x in range(20)]
-    assert calls[-1] == (20, 20) and len(calls) == 20
+    assert calls[-1] == (20, 20)
+    assert [done for done, _ in calls] == sorted(done for done, _ in calls)
+    assert len(calls) == (20 if not processes else 10)
 
 
 def test_an_exception_in_a_worker_reaches_the_caller():

@@ -113,6 +113,8 @@ OCCLUSION_BLUR_PX = 1.0
 OCCLUSION_MORPHOLOGY_PX = 5
 #: Above this share of the road region covered by one occluding blob the frame fails.
 MAX_OCCLUDED_FRACTION = 0.10
+#: Histogram bins per grey level of the road's median luminance (occlusion check).
+MEDIAN_BINS_PER_LEVEL = 16
 #: Margin kept around the road's bounding box, in pixels of the reference size
 #: [px]: more than the reach of the checks' filters (blur, Sobel, edge window and
 #: morphology, about 24 px there).
@@ -333,9 +335,21 @@ def _laplacian_variance(luminance, road):
     return float((std * REFERENCE_MEAN / mean) ** 2)
 
 
+def _median(values, mask):
+    """Median of ``values`` [0, 255] under ``mask``, to 1/16 grey level (histogram)."""
+    bins = 256 * MEDIAN_BINS_PER_LEVEL
+    histogram = cv2.calcHist([values.astype(np.float32)], [0], mask.astype(np.uint8),
+                             [bins], [0, 256]).ravel()
+    cumulative = np.cumsum(histogram)
+    if cumulative[-1] == 0:
+        return 0.0
+    index = int(np.searchsorted(cumulative, 0.5 * cumulative[-1]))
+    return (index + 0.5) / MEDIAN_BINS_PER_LEVEL
+
+
 def _occluded_fraction(luminance, road, brightness, edge_gradient, edge_density):
     """Share of the road covered by its largest standing-out blob (module docstring, check 5)."""
-    median = float(np.median(luminance[road]))
+    median = _median(luminance, road)
     if median <= 0:
         # A black road has no surface to stand out from; the darkness check reports it.
         return 0.0
@@ -344,7 +358,7 @@ def _occluded_fraction(luminance, road, brightness, edge_gradient, edge_density)
     # Sobel's 3 x 3 kernel sums to 8 x the derivative; 1/8 gives units of 1/px.
     gx = cv2.Sobel(relative, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
     gy = cv2.Sobel(relative, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-    strong = (np.hypot(gx, gy) > edge_gradient).astype(np.float32)
+    strong = (cv2.magnitude(gx, gy) > edge_gradient).astype(np.float32)
     dense = cv2.boxFilter(strong, -1, (OCCLUSION_EDGE_WINDOW_PX,) * 2) > edge_density
     blob = ((far | dense) & road).astype(np.uint8)
     kernel = np.ones((OCCLUSION_MORPHOLOGY_PX,) * 2, np.uint8)
