@@ -618,19 +618,43 @@ def cmd_ripples(args):
 
 def cmd_train_detector(args):
     import datetime
+    import hashlib
 
-    from corrugation.pipeline.vision import presence, training
+    from corrugation.pipeline.vision import classifier, presence, training
 
-    specs = training.scene_specs("train", args.frames, args.seed)
-    print(f"rendering and measuring {len(specs)} synthetic frames (split 'train',"
-          f" seed {args.seed})", file=sys.stderr)
-    labelled = training.labelled_windows(specs, workers=args.workers,
-                                         progress=_progress("train-detector"),
-                                         paving_seed=args.seed)
+    if args.frames < 0:
+        raise UserError(f"--frames {args.frames}: give 0 or more")
+    if args.frames == 0 and not args.labels:
+        raise UserError("--frames 0 needs --labels: there would be nothing to train on")
+    # The labels are checked before anything long runs.
+    photos = _labelled_photos(args) if args.labels else []
+    samples = {"calibrated": ([], []), "uncalibrated": ([], [])}
+    recipe = {}
+    if args.frames:
+        specs = training.scene_specs("train", args.frames, args.seed)
+        print(f"rendering and measuring {len(specs)} synthetic frames (split 'train',"
+              f" seed {args.seed})", file=sys.stderr)
+        labelled = training.labelled_windows(specs, workers=args.workers,
+                                             progress=_progress("train-detector", "frames"),
+                                             paving_seed=args.seed)
+        samples = labelled["samples"]
+        recipe = training.recipe("train", args.frames, args.seed)
+    if photos:
+        print(f"measuring {len(photos)} labelled photos from {args.labels}", file=sys.stderr)
+        measured = training.photo_windows(photos, workers=args.workers,
+                                          progress=_progress("labelled photos", "frames"))
+        for path, reason in measured["skipped"]:
+            _warn(f"{path}: skipped: {reason}")
+        for mode, (features, labels) in measured["samples"].items():
+            samples[mode][0].extend(features)
+            samples[mode][1].extend(labels)
+        recipe = {"synthetic": recipe or None, "labelled_photos": {
+            "file": str(args.labels), "photos": len(photos),
+            "skipped": len(measured["skipped"]),
+            "sha256": hashlib.sha256(pathlib.Path(args.labels).read_bytes()).hexdigest()}}
     version = args.version or datetime.date.today().isoformat()
-    model = presence.fit(labelled["samples"], version=version,
-                         recipe=training.recipe("train", args.frames, args.seed),
-                         regularisation=args.regularisation)
+    model = classifier.fit_presence_model(samples, version=version, recipe=recipe,
+                                          regularisation=args.regularisation)
     presence.save_model(model, args.out)
     print(f"wrote {args.out} (version {version})")
     for mode, m in model.metadata["metrics"].items():
@@ -638,6 +662,53 @@ def cmd_train_detector(args):
               f" cross-validated ROC AUC {m['cv_roc_auc']:.3f},"
               f" accuracy {m['cv_accuracy']:.3f}")
     return 0
+
+
+#: Spellings of a label in a --labels CSV.
+_LABELS = {"1": True, "true": True, "yes": True, "y": True,
+           "0": False, "false": False, "no": False, "n": False}
+
+
+def _labelled_photos(args):
+    """(path, label, calibration) rows of a --labels CSV (path,ripple_present[,camera])."""
+    import csv
+
+    from corrugation.pipeline import sites
+
+    labels_path = pathlib.Path(args.labels)
+    try:
+        text = labels_path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"--labels {labels_path}: cannot read: {exc}")
+    reader = csv.DictReader(text.splitlines())
+    missing = {"path", "ripple_present"} - set(reader.fieldnames or ())
+    if missing:
+        raise UserError(f"--labels {labels_path}: needs the columns path, ripple_present"
+                        f" (and optionally camera as SITE:CAM); missing {sorted(missing)}")
+    home = None
+    calibrations = {}
+    photos = []
+    for line, row in enumerate(reader, start=2):
+        label = _LABELS.get((row["ripple_present"] or "").strip().lower())
+        if label is None:
+            raise UserError(f"--labels {labels_path}, line {line}: ripple_present"
+                            f" {row['ripple_present']!r} is not true/false, yes/no or 1/0")
+        camera = (row.get("camera") or "").strip()
+        if camera and camera not in calibrations:
+            site_id, _, camera_id = camera.partition(":")
+            if not site_id or not camera_id:
+                raise UserError(f"--labels {labels_path}, line {line}: camera {camera!r}:"
+                                " give SITE:CAMERA")
+            if home is None:
+                home, _ = _paths(args)
+            calibrations[camera] = sites.camera_calibration(sites.get_site(home, site_id),
+                                                            camera_id)
+        path = pathlib.Path(row["path"])
+        photos.append((path if path.is_absolute() else labels_path.parent / path, label,
+                       calibrations.get(camera)))
+    if not photos:
+        raise UserError(f"--labels {labels_path}: no rows")
+    return photos
 
 
 def _file_safe(text):
@@ -810,12 +881,18 @@ def build_parser():
         "recipe and the cross-validated metrics.")
     trn.add_argument("--out", required=True, metavar="PATH", help="model file to write")
     trn.add_argument("--frames", type=int, default=400,
-                     help="frames to render (default 400)")
+                     help="synthetic frames to render (default 400; 0 with --labels: "
+                     "train on the labelled photos only)")
     trn.add_argument("--seed", type=int, default=0, help="seed of the recipe (default 0)")
     trn.add_argument("--version", help="version written to the file (default: today)")
     trn.add_argument("--regularisation", type=_finite, default=1.0,
                      help="inverse L2 strength C of the logistic regression (default 1)")
+    trn.add_argument("--labels", metavar="CSV",
+                     help="labelled photos to train on as well: columns path, "
+                     "ripple_present (true/false) and optionally camera (SITE:CAM, a "
+                     "calibrated camera); paths relative to the CSV")
     trn.add_argument("--workers", type=int, help="processes (default: all CPUs)")
+    _home_arguments(trn)
     trn.set_defaults(handler=cmd_train_detector)
     return parser
 

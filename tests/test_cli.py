@@ -536,3 +536,36 @@ def test_ripples_user_errors(capsys, home, argv, message):
     code, out, err = ripples(capsys, *argv)  # a later --site or --camera wins
     assert code == 2 and out == ""
     assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_train_detector_on_labelled_photos(capsys, home, tmp_path):
+    """--labels adds a road office's own labelled frames; bad rows give one line, exit 2."""
+    import cv2
+
+    from corrugation.pipeline.vision import presence, scenes
+    rows = ["path,ripple_present"]
+    for i, wavelength in enumerate([0.5, None, 0.8, None, 0.4, None]):
+        image, _ = scenes.render_scene(scenes.SceneSpec(
+            image_width_px=640, image_height_px=480, ripple_wavelength_m=wavelength,
+            hour=16.0, seed=i, snow_texture_seed=i))
+        cv2.imwrite(str(tmp_path / f"f{i}.jpg"), image)
+        rows.append(f"f{i}.jpg,{'yes' if wavelength else 'no'}")
+    (tmp_path / "junk.jpg").write_text("not a photo")
+    rows.append("junk.jpg,no")
+    labels = tmp_path / "labels.csv"
+    labels.write_text("\n".join(rows) + "\n")
+    out_path = tmp_path / "model.json"
+    code, out, err = run(capsys, "train-detector", "--out", str(out_path), "--frames", "6",
+                         "--workers", "1", "--labels", str(labels))
+    assert code == 0 and "junk.jpg: skipped: unreadable" in err
+    recipe = presence.load_model(out_path).metadata["recipe"]
+    assert recipe["labelled_photos"]["photos"] == 7
+    assert recipe["labelled_photos"]["skipped"] == 1
+    assert recipe["synthetic"]["frames"] == 6
+
+    labels.write_text("path,ripple_present\nf0.jpg,maybe\n")
+    code, _, err = run(capsys, "train-detector", "--out", str(out_path), "--labels",
+                       str(labels))   # checked before the 400 default frames render
+    assert code == 2 and "line 2" in err and err.count("\n") == 1
+    code, _, err = run(capsys, "train-detector", "--out", str(out_path), "--frames", "0")
+    assert code == 2 and "needs --labels" in err

@@ -109,7 +109,8 @@ def analyze_frame(image, calibration=None, *, model=None, band_m=ROAD_BAND_M,
     gray = working_grey(image, (round(original[0] / reduction), round(original[1] / reduction)))
     scale = original[0] / gray.shape[1]
     height, width = gray.shape
-    road_mask = None if calibration is None else _road_mask(calibration, (width, height))
+    road_mask = (None if calibration is None
+                 else calibrated_road_mask(calibration, (width, height)))
     quality = frame_qc.assess_frame(gray, road_mask)
     result = {"frame_ok": quality.ok, "reason": quality.reason, "ripple_present": None,
               "ripple_score": None, "wavelength_px": None, "wavelength_m": None,
@@ -338,7 +339,7 @@ def working_grey(image, size_px=None):
 
 
 @functools.lru_cache(maxsize=16)
-def _road_mask(calibration, size):
+def calibrated_road_mask(calibration, size):
     """The calibration's road polygon as a read-only bool mask of a frame size."""
     mask = np.zeros(size[::-1], np.uint8)
     cv2.fillPoly(mask, [np.round(calibration.polygon_px(size)).astype(np.int32)], 1)

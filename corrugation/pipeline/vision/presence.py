@@ -3,12 +3,15 @@
 A logistic regression over the standardised, transformed features of
 :func:`features.ripple_features` (:data:`MODEL_FEATURES`), one per analysis mode
 ("calibrated": metric top views; "uncalibrated": the default road region), fitted on
-labelled frames by :func:`train` (command line: ``corrugation train-detector``).
+labelled frames by :func:`classifier.fit_presence_model` (command line:
+``corrugation train-detector``). Scoring needs NumPy only: the detector does not
+import scikit-learn.
 
 Why a linear model: the features were designed so that each says "ripples" in one
 direction (a narrow spectral peak, a strong autocorrelation, crests across the road,
 no periodicity off the ripple line, weak harmonics), so a monotone combination is
-what is needed. The weights are constrained to those signs (:func:`fit`): the
+what is needed. The weights are constrained to those signs (the scikit-learn
+estimator :class:`classifier.SignedLogisticRegression`): the
 features are correlated, and an unconstrained fit gives some of them the wrong sign,
 which fits the training frames and fails on other cameras. The weights can be read,
 a few hundred frames cannot overfit them, and they are stored as plain numbers. The model file is JSON, not a pickle, so loading a
@@ -23,7 +26,6 @@ so the file can be rebuilt bit for bit with the same library versions.
 """
 
 import dataclasses
-import datetime
 import importlib.resources
 import json
 import math
@@ -78,7 +80,7 @@ class PresenceModel:
 
     def score(self, features, mode):
         """Probability [0, 1] that a window with these features shows ripples."""
-        return _probability(self._mode(mode), feature_vector(features))
+        return probability(self._mode(mode), feature_vector(features))
 
     def threshold(self, mode):
         """Lowest score taken as ripples in this mode."""
@@ -171,91 +173,7 @@ def default_model():
     return _DEFAULT["model"]
 
 
-def fit(samples, *, version, recipe, regularisation=1.0, folds=5, seed=0):
-    """Fit a presence model on labelled windows.
-
-    Parameters
-    ----------
-    samples : dict
-        mode -> (list of feature dicts, sequence of bool labels).
-    version : str
-        Version written to the model file.
-    recipe : dict
-        How the samples were made (written to the model file).
-    regularisation : float
-        Inverse L2 strength ``C`` of the logistic regression, as in scikit-learn [-].
-    folds : int
-        Folds of the stratified cross-validation reported in ``metrics``.
-    seed : int
-        Seed of the cross-validation's shuffle.
-
-    Returns
-    -------
-    PresenceModel
-    """
-    from sklearn.metrics import roc_auc_score
-    from sklearn.model_selection import StratifiedKFold
-
-    modes, metrics = {}, {}
-    for mode in MODES:
-        if mode not in samples:
-            raise ValueError(f"no training samples for the {mode!r} mode")
-        features, labels = samples[mode]
-        x = np.array([feature_vector(f) for f in features])
-        y = np.asarray(labels, bool)
-        if y.all() or not y.any():
-            raise ValueError(f"the {mode!r} samples need both rippled and smooth windows")
-        n_folds = min(folds, int(y.sum()), int((~y).sum()))
-        if n_folds >= 2:
-            p = np.empty(len(y))
-            splits = StratifiedKFold(n_folds, shuffle=True, random_state=seed).split(x, y)
-            for train, test in splits:
-                fold = _fit_signed(x[train], y[train], regularisation)
-                p[test] = [_probability(fold, row) for row in x[test]]
-            metrics[mode] = {"samples": int(len(y)), "rippled": int(y.sum()),
-                             "cv_folds": n_folds,
-                             "cv_roc_auc": float(roc_auc_score(y, p)),
-                             "cv_accuracy": float(np.mean((p >= DEFAULT_THRESHOLD) == y))}
-        modes[mode] = _fit_signed(x, y, regularisation)
-    created = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-    return PresenceModel(modes=modes, version=version,
-                         metadata={"created": created, "metrics": metrics, "recipe": recipe})
-
-
-def _probability(params, x):
-    """Logistic probability of one transformed feature vector."""
+def probability(params, x):
+    """Logistic probability of one transformed feature vector under a mode's parameters."""
     logit = float((x - params["mean"]) / params["scale"] @ params["coef"] + params["intercept"])
     return 1.0 / (1.0 + math.exp(-logit)) if logit > -700 else 0.0
-
-
-def _fit_signed(x, y, regularisation):
-    """Class-balanced, L2-regularised logistic regression with signed weights.
-
-    Minimises sum_i w_i log(1 + exp(-s_i z_i)) + |coef|^2 / (2 C), s_i = +-1, with
-    the class weights w of scikit-learn's ``class_weight="balanced"``, under
-    sign(coef_j) = the feature's sign in :data:`MODEL_FEATURES` (or 0).
-    """
-    from scipy.optimize import minimize
-
-    mean = x.mean(axis=0)
-    scale = x.std(axis=0)
-    scale[scale == 0] = 1.0
-    z = (x - mean) / scale
-    target = np.where(y, 1.0, -1.0)
-    weight = np.where(y, len(y) / (2.0 * y.sum()), len(y) / (2.0 * (~y).sum()))
-    signs = np.array([spec[3] for spec in MODEL_FEATURES.values()])
-
-    def loss(theta):
-        coef, intercept = theta[:-1], theta[-1]
-        margin = target * (z @ coef + intercept)
-        # log(1 + exp(-m)) and its derivative, stable for large |m|.
-        value = weight @ np.logaddexp(0.0, -margin) + coef @ coef / (2.0 * regularisation)
-        d_margin = -weight * target / (1.0 + np.exp(margin))
-        grad = np.append(z.T @ d_margin + coef / regularisation, d_margin.sum())
-        return value, grad
-
-    bounds = [(0.0, None) if sign > 0 else (None, 0.0) for sign in signs] + [(None, None)]
-    result = minimize(loss, np.zeros(z.shape[1] + 1), jac=True, method="L-BFGS-B",
-                      bounds=bounds)
-    return {"mean": mean, "scale": scale, "coef": result.x[:-1],
-            "intercept": float(result.x[-1]), "threshold": DEFAULT_THRESHOLD}

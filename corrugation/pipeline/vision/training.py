@@ -224,6 +224,65 @@ def _band_m(features):
     return tuple(v * pixel_size_m for v in features["band_px"])
 
 
+def photo_windows(photos, *, workers=None, progress=None):
+    """Measure labelled photos (a road office's own frames) for training.
+
+    Parameters
+    ----------
+    photos : sequence of tuple
+        (path, ripple_present, calibration or None) per photo.
+    workers : int, optional
+        Processes; default the number of CPUs.
+    progress : callable, optional
+        Called with (done, total).
+
+    Returns
+    -------
+    dict
+        ``samples``: mode -> (feature dicts, labels): uncalibrated windows of every
+        photo that passes QC, calibrated ones of those with a calibration (its
+        sub-band windows, as for rendered frames without the truth's wavelength:
+        all labelled with the photo's label); ``skipped``: list of (path, reason)
+        for photos unreadable or failing QC.
+    """
+    measured = ordered_map(_measure_photo, list(photos), workers=workers,
+                           progress=progress, processes=len(photos) > 1)
+    samples = {mode: ([], []) for mode in ("calibrated", "uncalibrated")}
+    skipped = []
+    for (path, label, _), result in zip(photos, measured):
+        if isinstance(result, str):
+            skipped.append((str(path), result))
+            continue
+        for mode, windows in result.items():
+            samples[mode][0].extend(windows)
+            samples[mode][1].extend([bool(label)] * len(windows))
+    return {"samples": samples, "skipped": skipped}
+
+
+def _measure_photo(photo):
+    """Window features of one labelled photo per mode, or the reason it is skipped."""
+    path, _, calibration = photo
+    result = {}
+    for mode, mode_calibration in (("uncalibrated", None), ("calibrated", calibration)):
+        if mode == "calibrated" and calibration is None:
+            continue
+        try:
+            gray, reduction = detect.read_grey(path, mode_calibration)
+        except ValueError as exc:
+            return f"unreadable: {exc}"
+        mask = (None if mode_calibration is None else
+                detect.calibrated_road_mask(mode_calibration, gray.shape[::-1]))
+        quality = frame_qc.assess_frame(gray, mask)
+        if not quality.ok:
+            return quality.reason
+        try:
+            windows = detect.road_windows(gray, mode_calibration)
+        except ValueError as exc:
+            return f"road not analysable: {exc}"
+        result[mode] = [f for f, _ in detect.window_features(windows)]
+    return result
+
+
 def truth_calibration(truth):
     """The exact calibration of a rendered frame's camera."""
     from corrugation.pipeline.vision.calibration import CameraCalibration
