@@ -146,6 +146,7 @@ CREATE TABLE ripple_frame_results (
     wavelength_px DOUBLE,
     wavelength_smooth_m DOUBLE,
     wavelength_smooth_px DOUBLE,
+    contrast_smooth DOUBLE,
     calibrated BOOLEAN NOT NULL,
     peak_to_background DOUBLE,
     autocorrelation DOUBLE,
@@ -154,6 +155,7 @@ CREATE TABLE ripple_frame_results (
     harmonicity DOUBLE,
     band_energy DOUBLE,
     strip_agreement DOUBLE,
+    ripple_contrast DOUBLE,
     ripple_count DOUBLE,
     wave_angle_deg DOUBLE,
     model_version VARCHAR NOT NULL,
@@ -188,7 +190,7 @@ SELECT site_id, camera_id, local_date, captured_at, frame_ok, reason, ripple_pre
        ripple_score, score_smooth, wavelength_m, wavelength_smooth_m, wavelength_px,
        wavelength_smooth_px, calibrated, peak_to_background, autocorrelation,
        orientation_ratio, cross_periodicity, harmonicity, band_energy, strip_agreement,
-       ripple_count, wave_angle_deg, path, sha256, model_version, analysed_at
+       ripple_contrast, contrast_smooth, ripple_count, wave_angle_deg, path, sha256, model_version, analysed_at
 FROM ripple_frame_results;
 CREATE VIEW ripple_days AS
 SELECT site_id, camera_id, local_date, frames, frames_ok, frames_present, onset_at,

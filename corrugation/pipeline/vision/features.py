@@ -69,6 +69,12 @@ road) instead of cancelling it. From that spectrum ``P(f)`` [px^2, f in cycles/p
     the independent ones). Ripples cross the whole road, so most strips see them
     even when each sees them faintly; a chance peak of the mean spectrum is in few
     (about 6 % of the strips of random texture).
+``ripple_contrast``
+    Amplitude of the dominant wave in relative brightness [-] (0.05: crests 5 %
+    brighter, troughs 5 % darker than the mean): from the energy in the window
+    around the peak by Parseval's theorem, ``sqrt(4 E / (nfft sum(w^2)))``. It grows
+    with the ripples' height (their slopes shade more), under a given light; the day
+    timeline reads the growth of the ripples from it.
 ``ripple_count``
     Region length along the road / wavelength: fewer than about 3 waves is no train.
 
@@ -241,7 +247,7 @@ def ripple_features(gray, *, pixel_size_m=None, band_m=(0.2, 1.5), band_px=None,
         ``band_energy``, ``peak_to_background``, ``wavelength_px`` [px],
         ``wavelength_m`` [m] or None, ``autocorrelation``, ``orientation_ratio``,
         ``cross_periodicity``, ``harmonicity``, ``strip_agreement``,
-        ``ripple_count``, ``wave_angle_deg`` [deg], ``band_px`` (the band used [px]) and ``length_px`` (the region's
+        ``ripple_contrast``, ``ripple_count``, ``wave_angle_deg`` [deg], ``band_px`` (the band used [px]) and ``length_px`` (the region's
         length along the road [px]); see the module docstring.
 
     Raises
@@ -267,6 +273,7 @@ def ripple_features(gray, *, pixel_size_m=None, band_m=(0.2, 1.5), band_px=None,
         "cross_periodicity": plane["cross_periodicity"],
         "harmonicity": along["harmonicity"],
         "strip_agreement": along["strip_agreement"],
+        "ripple_contrast": along["ripple_contrast"],
         "ripple_count": n_rows / wavelength,
         "wave_angle_deg": plane["wave_angle_deg"],
         "band_px": (lam_lo, lam_hi),
@@ -475,8 +482,13 @@ def _along_road(flat, weight, lam_lo, lam_hi):
         strip_background = np.median(strip_power[:, :-1], axis=1)
         agreement = float(np.mean(strip_power[:, -1] >= STRIP_PEAK_RATIO * strip_background))
 
+    # Parseval: a sinusoid of amplitude A under the window puts A^2 nfft sum(w^2) / 4
+    # into the one-sided spectrum around its frequency.
+    contrast = math.sqrt(4.0 * fundamental / (nfft * float(np.sum(window.astype(float) ** 2))))
+
     total = float(power[1:].sum())
     return {
+        "ripple_contrast": contrast,
         "strip_agreement": agreement,
         "wavelength_px": float(lag),
         "band_energy": float(power[in_band].sum()) / total if total > 0 else 0.0,

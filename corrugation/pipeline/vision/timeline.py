@@ -27,15 +27,22 @@ failed frames stay in the timeline but take no part):
   run (among them days with fewer usable frames than ``sustain_frames``). When the
   onset is the day's first usable frame, ``present_from_start`` is True: ripples
   were there when the frames begin, so the true onset was at or before it.
+- **smoothed contrast** ``contrast_smooth``: the centred rolling median of the
+  present frames' ``ripple_contrast`` (the dominant wave's amplitude in relative
+  brightness, :func:`features.ripple_features`) in the same window. It grows with
+  the ripples' height, where the score, a probability, saturates as soon as they
+  are clear.
 - **growth stop** ``growth_stop_at``: the first usable frame at or after the onset
-  whose smoothed score reaches ``growth_fraction`` (default
-  :data:`GROWTH_FRACTION`, 0.9) of the highest smoothed score from the onset to the
-  end of the day: from there on the detection has (nearly) reached its plateau.
-  None without an onset, and None when that level is first reached only on the
-  day's last usable frame (the score was still rising when the frames end).
-  The score is a probability that saturates as the ripples become clear, so this
-  is when the ripples became fully visible, not when their amplitude stopped
-  growing.
+  whose smoothed contrast reaches ``growth_fraction`` (default
+  :data:`GROWTH_FRACTION`, 0.9) of the highest smoothed contrast from the onset to
+  the end of the day: from there on the ripples have (nearly) stopped growing.
+  Frames without a contrast (timelines built without ``ripple_contrast``) use the
+  smoothed score instead, which marks when the ripples became fully visible rather
+  than when they stopped growing. None without an onset, and None when that level
+  is first reached only on the day's last usable frame (still growing when the
+  frames end). The contrast also follows the light: under a sun sinking towards
+  the road's axis the same ripples shade more, so on a clear evening the growth
+  stop can come late.
 - **peak** ``peak_at``, ``max_score``: the usable frame with the highest smoothed
   score (the first, among equals).
 - **evidence frames**: the onset, growth-stop and peak frames (up to three; one
@@ -63,8 +70,8 @@ PRESENCE_THRESHOLD = presence.DEFAULT_THRESHOLD
 #: Consecutive usable frames the smoothed score must stay at or above the
 #: threshold for an onset [frames].
 SUSTAIN_FRAMES = 3
-#: Share of the day's highest smoothed score (after the onset) at which growth
-#: counts as stopped [-].
+#: Share of the day's highest smoothed ripple contrast (after the onset) at which
+#: growth counts as stopped [-].
 GROWTH_FRACTION = 0.9
 #: Evidence roles, in the order they are listed.
 EVIDENCE_ROLES = ("onset", "growth_stop", "peak")
@@ -77,7 +84,7 @@ EVIDENCE_JPEG_QUALITY = 90
 #: :func:`features.ripple_features` stored per frame.
 FEATURE_COLUMNS = ("peak_to_background", "autocorrelation", "orientation_ratio",
                    "cross_periodicity", "harmonicity", "band_energy", "strip_agreement",
-                   "ripple_count", "wave_angle_deg")
+                   "ripple_contrast", "ripple_count", "wave_angle_deg")
 #: Columns :func:`ripple_timeline` needs.
 TIMELINE_INPUT_COLUMNS = ("captured_at", "frame_ok", "ripple_score", "wavelength_m",
                           "wavelength_px")
@@ -105,7 +112,7 @@ DRAW_SHIFT_BITS = 4
 FRAME_COLUMNS = ("site_id", "camera_id", "local_date", "captured_at", "path", "sha256",
                  "frame_ok", "reason", "ripple_present", "ripple_score", "score_smooth",
                  "wavelength_m", "wavelength_px", "wavelength_smooth_m",
-                 "wavelength_smooth_px", "calibrated", *FEATURE_COLUMNS,
+                 "wavelength_smooth_px", "contrast_smooth", "calibrated", *FEATURE_COLUMNS,
                  "model_version", "analysed_at")
 #: Columns of ``ripple_day_results``, in table order.
 DAY_COLUMNS = ("site_id", "camera_id", "local_date", "timezone", "frames", "frames_ok",
@@ -141,7 +148,9 @@ def ripple_timeline(frames, *, smooth_window=SMOOTH_WINDOW,
         columns (``frame_ok`` as bool, the numbers as float) and
         ``score_smooth`` [-] (NaN for failed frames), ``present`` (bool),
         ``wavelength_smooth_m`` [m] and ``wavelength_smooth_px`` [px] (NaN but on
-        present frames with a wavelength). See the module docstring.
+        present frames with a wavelength), ``contrast_smooth`` [-] (the same for an
+        optional input column ``ripple_contrast``; NaN without it). See the module
+        docstring.
 
     Raises
     ------
@@ -169,6 +178,13 @@ def ripple_timeline(frames, *, smooth_window=SMOOTH_WINDOW,
         column = f"wavelength_{unit}"
         out[f"wavelength_smooth_{unit}"] = _centred_median(
             out, out["present"] & out[column].notna(), column, window)
+    if "ripple_contrast" in out.columns:
+        out["ripple_contrast"] = pd.to_numeric(out["ripple_contrast"],
+                                               errors="coerce").astype(float)
+        out["contrast_smooth"] = _centred_median(
+            out, out["present"] & out["ripple_contrast"].notna(), "ripple_contrast", window)
+    else:
+        out["contrast_smooth"] = np.nan
     return out
 
 
@@ -198,8 +214,9 @@ def day_summary(timeline, *, presence_threshold=PRESENCE_THRESHOLD,
         Consecutive usable frames at or above the threshold that make an onset
         [frames]; default :data:`SUSTAIN_FRAMES` (3).
     growth_fraction : float
-        Share of the highest smoothed score after the onset at which growth counts
-        as stopped [-], in (0, 1]; default :data:`GROWTH_FRACTION` (0.9).
+        Share of the highest smoothed ripple contrast (or score, see the module
+        docstring) after the onset at which growth counts as stopped [-], in
+        (0, 1]; default :data:`GROWTH_FRACTION` (0.9).
 
     Returns
     -------
@@ -245,6 +262,9 @@ def day_summary(timeline, *, presence_threshold=PRESENCE_THRESHOLD,
                        present_from_start=onset == 0)
         roles.setdefault(rows[onset], []).append("onset")
         after = smooth[onset:]
+        contrast = timeline["contrast_smooth"].to_numpy(float)[rows][onset:]
+        if np.isfinite(contrast).any():
+            after = np.nan_to_num(contrast, nan=-np.inf)
         reached = onset + int(np.argmax(after >= growth_fraction * after.max()))
         if reached < len(rows) - 1:
             summary["growth_stop_at"] = _instant(timeline, rows[reached])
@@ -448,6 +468,7 @@ def analyze_camera_day(db_path, site_id, camera_id, local_date, *, timezone,
         ripple_score=[r["ripple_score"] for r in results],
         wavelength_m=[r["wavelength_m"] for r in results],
         wavelength_px=[r["wavelength_px"] for r in results],
+        ripple_contrast=[(r["features"] or {}).get("ripple_contrast") for r in results],
         result=results)
     timeline = ripple_timeline(frames, smooth_window=smooth_window,
                                presence_threshold=presence_threshold)
@@ -548,7 +569,7 @@ def _frame_rows(timeline, summary):
         "calibrated": summary["calibrated"],
         "model_version": summary["model_version"], "analysed_at": summary["analysed_at"]})
     for column in ("ripple_score", "score_smooth", "wavelength_m", "wavelength_px",
-                   "wavelength_smooth_m", "wavelength_smooth_px"):
+                   "wavelength_smooth_m", "wavelength_smooth_px", "contrast_smooth"):
         rows[column] = timeline[column].to_numpy(float)
     for column in FEATURE_COLUMNS:
         rows[column] = np.array([f.get(column, np.nan) for f in features], float)

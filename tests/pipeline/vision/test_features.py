@@ -1,6 +1,5 @@
 """Tests of corrugation.pipeline.vision.features."""
 
-
 import cv2
 import numpy as np
 import pytest
@@ -121,6 +120,16 @@ def test_slanted_ripples_still_count(slant_deg):
     assert features["wavelength_px"] == pytest.approx(40 / np.cos(np.radians(slant_deg)), rel=0.05)
     assert features["wave_angle_deg"] == pytest.approx(slant_deg, abs=3.0)
     assert looks_like_ripples(features)
+
+
+@pytest.mark.parametrize("amplitude", [6.0, 14.0, 28.0])
+@pytest.mark.parametrize("wavelength_px", [12, 40, 96])
+def test_ripple_contrast_is_the_waves_relative_amplitude(amplitude, wavelength_px):
+    """By Parseval, bands of amplitude a on a mean of 150 give a contrast of a / 150."""
+    features = ripple_features(ripples(wavelength_px, amplitude=amplitude))
+    # Snow grain adds its own energy in the peak's window: a floor of about 0.02.
+    assert features["ripple_contrast"] == pytest.approx(
+        amplitude / 150.0, rel=0.2 if amplitude < 10 else 0.05)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

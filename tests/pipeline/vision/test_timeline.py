@@ -73,6 +73,20 @@ def test_growth_stop_is_where_the_score_reaches_its_plateau():
     assert summary["evidence"][0]["path"] == "/frames/018.jpg"
 
 
+def test_growth_stop_follows_the_ripple_contrast_not_the_saturated_score():
+    """With a contrast column, growth stops where the shading plateaus, after the score."""
+    frames = day_frames(ramp_scores())
+    minutes = np.arange(37) * 10
+    # Shading grows from 15:00 to 17:00 (the score saturated at 15:30), then holds.
+    frames["ripple_contrast"] = 0.01 + 0.09 * np.clip((minutes - 180) / 120, 0, 1)
+    summary = summarise(frames)
+    assert summary["onset_at"] == at("15:00")
+    # 90 % of the 0.10 plateau is 0.091: first reached at 16:50 (0.0925).
+    assert summary["growth_stop_at"] == at("16:50")
+    smooth = timeline.ripple_timeline(frames)["contrast_smooth"]
+    assert smooth.iloc[:18].isna().all() and smooth.iloc[18:].notna().all()
+
+
 def test_growth_fraction_moves_the_growth_stop():
     """A lower plateau fraction stops growth earlier."""
     summary = summarise(day_frames(ramp_scores()), growth_fraction=0.8)
