@@ -64,6 +64,11 @@ ROAD_BAND_M = (0.2, 1.5)
 SUB_BAND_OVERLAP = 1.3
 #: Size (columns across, rows along) of the uncalibrated road view [px].
 UNCALIBRATED_VIEW_PX = (192, 256)
+#: The default road region must be at least this tall in the frame [px]: the
+#: shortest wave of the near-half window's band is 1/25 of that window, about 1/50
+#: of the region, so it then spans at least 2 frame rows (a frame at least 222 px
+#: tall).
+UNCALIBRATED_MIN_ROWS_PX = 100
 #: Uncalibrated analysis windows as (start, end) fractions of the road view's length,
 #: from the near end: the near half, the middle and the whole view.
 UNCALIBRATED_WINDOWS = ((0.0, 0.5), (0.25, 0.75), (0.0, 1.0))
@@ -387,6 +392,11 @@ def _uncalibrated_windows(gray):
     height, width = gray.shape
     trapezoid = np.array([(x * (width - 1), y * (height - 1))
                           for x, y in frame_qc.DEFAULT_ROAD_POLYGON], np.float32)
+    rows = float(np.ptp(trapezoid[:, 1]))
+    if rows < UNCALIBRATED_MIN_ROWS_PX:
+        # Upsampling a few rows into the road view would invent detail.
+        raise ValueError(f"the default road region is {rows:.0f} px tall in this"
+                         f" {width}x{height} frame, fewer than {UNCALIBRATED_MIN_ROWS_PX}")
     n_cols, n_rows = UNCALIBRATED_VIEW_PX
     # The polygon runs clockwise from the top left: far left, far right, near right,
     # near left. Row 0 of the view is the near edge.

@@ -153,3 +153,12 @@ def test_real_textures_seen_as_a_calibrated_top_view_are_not_ripples(shared_data
     features = ripple_features(image, pixel_size_m=0.025, band_m=band_m)
     model = presence.default_model()
     assert model.score(features, "calibrated") < model.threshold("calibrated")
+
+
+def test_a_frame_too_small_for_the_default_region_is_not_analysed():
+    """A thumbnail is refused with a reason instead of analysed from invented detail."""
+    tiny = cv2.resize(render(0.5)[0], (160, 120), interpolation=cv2.INTER_AREA)
+    result = detect.analyze_frame(tiny)
+    assert result["frame_ok"] is False
+    assert result["reason"].startswith("road not analysable: the default road region")
+    assert result["ripple_present"] is None
