@@ -299,7 +299,10 @@ def _top_view_plan(calibration, size, shortest_wavelength_m, px_per_wavelength,
     pixel = shortest_wavelength_m / px_per_wavelength
     n_cols = max(1, math.ceil((across_range[1] - across_range[0]) / pixel))
     n_rows = max(1, math.ceil((far - near) / pixel))
-    top_to_road = np.array([[pixel, 0.0, across_range[0]], [0.0, pixel, near], [0, 0, 1]])
+    # Integer top-view coordinates are pixel centres (as OpenCV's warps take them),
+    # half a pixel in from the region's edges, where the mask below is tested too.
+    top_to_road = np.array([[pixel, 0.0, across_range[0] + 0.5 * pixel],
+                            [0.0, pixel, near + 0.5 * pixel], [0, 0, 1]])
     top_to_image = homography @ top_to_road
 
     inside = np.zeros((height, width), np.uint8)
@@ -454,8 +457,10 @@ def calibration_preview(image_bgr, calibration, view=None):
     cv2.polylines(frame, [_fixed(polygon)], True, PREVIEW_POLYGON_BGR, thick,
                   cv2.LINE_AA, _SHIFT)
     rows, cols = view.image.shape
-    corners = view.top_to_image @ np.array([[0, cols, cols, 0], [0, 0, rows, rows],
-                                            [1, 1, 1, 1]], float)
+    # Integer coordinates are pixel centres: the view's outer edges lie half a pixel out.
+    edges = np.array([[0, cols, cols, 0], [0, 0, rows, rows], [1, 1, 1, 1]], float)
+    edges[:2] -= 0.5
+    corners = view.top_to_image @ edges
     if np.all(corners[2] > 0):  # a box corner off the road could lie behind the camera
         cv2.polylines(frame, [_fixed(_dehomogenise(corners).T)], True,
                       PREVIEW_EXTENT_BGR, thick, cv2.LINE_AA, _SHIFT)
@@ -478,7 +483,8 @@ def calibration_preview(image_bgr, calibration, view=None):
     panel[top:top + size[1]] = cv2.cvtColor(shown, cv2.COLOR_GRAY2BGR)
 
     # Grid, in road-aligned metres: top-view sample i of a pixel size p sits at
-    # range_start + i p and is shown at ((i + 0.5) zoom - 0.5) in the resized panel.
+    # range_start + (i + 0.5) p and is shown at ((i + 0.5) zoom - 0.5) in the
+    # resized panel, so a distance d from the range start is at (d / p) zoom - 0.5.
     pixel = view.pixel_size_m
     step = next((s for s in PREVIEW_GRID_STEPS_M if s / pixel * zoom >= PREVIEW_MIN_GRID_PX),
                 PREVIEW_GRID_STEPS_M[-1])
@@ -488,12 +494,12 @@ def calibration_preview(image_bgr, calibration, view=None):
     label_every = max(1, math.ceil(3 * line_height / (step / pixel * zoom)))
     labels = []
     for k, along in enumerate(np.arange(math.ceil(near / step) * step, far + 1e-9, step)):
-        y = top + (rows - 1 - (along - near) / pixel + 0.5) * zoom - 0.5
+        y = top + (rows - (along - near) / pixel) * zoom - 0.5
         cv2.line(grid, (0, round(y)), (size[0] - 1, round(y)), PREVIEW_GRID_BGR, 1)
         if k % label_every == 0:
             labels.append((f"{along:g} m", y))
     for across in np.arange(math.ceil(left / step) * step, right + 1e-9, step):
-        x = ((across - left) / pixel + 0.5) * zoom - 0.5
+        x = (across - left) / pixel * zoom - 0.5
         cv2.line(grid, (round(x), top), (round(x), top + size[1] - 1), PREVIEW_GRID_BGR, 1)
     panel = cv2.addWeighted(grid, 0.6, panel, 0.4, 0)
     for text, y in labels:

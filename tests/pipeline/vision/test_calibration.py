@@ -121,14 +121,17 @@ def test_top_view_pixel_size_extent_and_mask():
     start, step = project(np.linalg.inv(calibration.road_to_image()) @ view.top_to_image,
                           [[0, 0], [1, 1]])
     np.testing.assert_allclose(step - start, [view.pixel_size_m] * 2, rtol=1e-6)
-    assert start == pytest.approx([left, near])
+    # Pixel (0, 0) is the centre of the first cell, half a pixel in from the corner.
+    assert start == pytest.approx([left + view.pixel_size_m / 2, near + view.pixel_size_m / 2])
     assert 0.5 < view.mask.mean() < 1
     rows, cols = np.nonzero(view.mask)
     in_frame = project(view.top_to_image, np.column_stack([cols, rows]))
     polygon = calibration.polygon_px().astype(np.float32)
     distance = [cv2.pointPolygonTest(polygon, (float(u), float(v)), True)
                 for u, v in in_frame]
-    assert min(distance) >= -1.0
+    # Nearest-neighbour sampling of the filled polygon (up to half a pixel's diagonal,
+    # 0.71 px) plus fillPoly's rounding of the vertices (0.5 px).
+    assert min(distance) >= -(0.5 * math.sqrt(2) + 0.5)
 
 
 def test_top_view_rows_run_along_the_road():
