@@ -616,6 +616,38 @@ def cmd_ripples(args):
     return 0
 
 
+#: Keys of each ``conditions --json`` object (the issue's contract) and the extras.
+CONDITIONS_JSON_KEYS = ("date", "snow", "temperature", "traffic", "triggered", "severity",
+                        "hours", "explanation", "mode", "snow_detail",
+                        "temperature_detail", "traffic_detail", "qualifying_hours",
+                        "caveats")
+
+
+def cmd_conditions(args):
+    from corrugation.pipeline import conditions
+    from corrugation.pipeline import sites as site_configs
+    home, db = _paths(args)
+    site = site_configs.get_site(home, args.site)
+    if args.start > args.end:
+        raise UserError(f"--start {args.start.isoformat()} is after --end "
+                        f"{args.end.isoformat()}")
+    results = conditions.evaluate_site(db, site, args.start, args.end)
+    if args.json:
+        _json([{key: r[key] for key in CONDITIONS_JSON_KEYS} for r in results])
+        return 0
+    columns = ["date", "mode", "snow", "temperature", "traffic", "triggered", "severity",
+               "hours"]
+    _print_table(columns, [[r["date"], r["mode"], r["snow"], r["temperature"],
+                            r["traffic"], "yes" if r["triggered"] else "no",
+                            r["severity"], "-" if r["hours"] is None else r["hours"]]
+                           for r in results], limit=len(results))
+    for r in results:
+        if r["triggered"] or r["severity"] != "none":
+            print(r["explanation"])
+    print(f"stored in the view daily_conditions of {db}")
+    return 0
+
+
 def cmd_train_detector(args):
     import datetime
     import hashlib
@@ -784,7 +816,7 @@ def build_parser():
     qry = sub.add_parser("query", help="run read-only SQL on the history",
                          description="Run read-only SQL on the history: the views "
                          "weather_hourly, weather_daily, traffic_hourly, photos, "
-                         "ripple_timeline, ripple_days, ingest_runs, rejected_inputs "
+                         "ripple_timeline, ripple_days, daily_conditions, ingest_runs, rejected_inputs "
                          "(docs/SCHEMA.md).")
     qry.add_argument("sql", help="SQL text, e.g. \"SELECT * FROM weather_daily LIMIT 5\"")
     qry.add_argument("--format", choices=("table", "csv", "json"), default="table")
@@ -872,6 +904,24 @@ def build_parser():
     rip.add_argument("--json", action="store_true", help="print one JSON object")
     _home_arguments(rip)
     rip.set_defaults(handler=cmd_ripples)
+
+    cnd = sub.add_parser(
+        "conditions", help="evaluate the field study's snow, temperature and traffic test",
+        description="Evaluate each local date of a site from the history against the "
+        "paper's conditions (snow depth above 55 cm after fresh snowfall and a declining "
+        "accumulation; air temperature in [-2, 0] degC; traffic from 70 vehicles/h, "
+        "strong above 140), hourly where hourly weather exists and daily otherwise. "
+        "Thresholds come from the site config. Results go to the view daily_conditions "
+        "(re-evaluating a date replaces its row).")
+    cnd.add_argument("--site", required=True, help="site id (see corrugation sites)")
+    cnd.add_argument("--start", required=True, type=_date, metavar="YYYY-MM-DD",
+                     help="first local date")
+    cnd.add_argument("--end", required=True, type=_date, metavar="YYYY-MM-DD",
+                     help="last local date (inclusive)")
+    cnd.add_argument("--json", action="store_true",
+                     help="print a JSON list, one object per date")
+    _home_arguments(cnd)
+    cnd.set_defaults(handler=cmd_conditions)
 
     trn = sub.add_parser(
         "train-detector", help="fit the ripple-presence model on rendered frames",

@@ -569,3 +569,71 @@ def test_train_detector_on_labelled_photos(capsys, home, tmp_path):
     assert code == 2 and "line 2" in err and err.count("\n") == 1
     code, _, err = run(capsys, "train-detector", "--out", str(out_path), "--frames", "0")
     assert code == 2 and "needs --labels" in err
+
+
+# --- corrugation conditions -------------------------------------------------------
+
+CONDITIONS_CSV = "\n".join(
+    ["observed_at,air_temp_c,snow_depth_cm,snowfall_cm"]
+    + [f"2016-01-17T{h:02d}:00:00+09:00,-5,{60 + h},1" for h in range(1, 7)]
+    + [f"2016-01-18T{h:02d}:00:00+09:00,-5,63,0" for h in range(1, 24)]
+    + ["2016-01-19T00:00:00+09:00,-5,63,0"]
+    + [f"2016-01-19T{h:02d}:00:00+09:00,{-1 if h in (13, 14) else -5},62,0"
+       for h in range(1, 24)]) + "\n"
+
+
+@pytest.fixture
+def conditions_home(tmp_path, capsys):
+    """A data home with a site and a little hourly weather ingested."""
+    home = str(tmp_path)
+    assert run(capsys, "sites", "add", "test-road", "--timezone", "Asia/Tokyo",
+               "--home", home)[0] == 0
+    path = tmp_path / "w.csv"
+    path.write_text(CONDITIONS_CSV)
+    assert run(capsys, "ingest", "weather", str(path), "--site", "test-road", "--format",
+               "canonical", "--home", home)[0] == 0
+    return home
+
+
+def test_conditions_json_contract(capsys, conditions_home):
+    """--json: one object per date with the issue's keys and values."""
+    code, out, _ = run(capsys, "conditions", "--site", "test-road", "--start",
+                       "2016-01-18", "--end", "2016-01-19", "--json",
+                       "--home", conditions_home)
+    assert code == 0
+    days = json.loads(out)
+    assert [d["date"] for d in days] == ["2016-01-18", "2016-01-19"]
+    for day in days:
+        assert {"date", "snow", "temperature", "traffic", "triggered", "severity",
+                "hours", "explanation"} <= set(day)
+        assert {day[k] for k in ("snow", "temperature", "traffic")} <= {
+            "pass", "fail", "unknown"}
+        assert day["severity"] in ("none", "watch", "warning")
+    assert days[1]["triggered"] is True and days[1]["hours"] == 2
+    assert days[1]["traffic"] == "unknown" and "traffic unknown" in days[1]["explanation"]
+    assert days[0]["triggered"] is False
+    code, out, _ = run(capsys, "conditions", "--site", "test-road", "--start",
+                       "2016-01-19", "--end", "2016-01-19", "--home", conditions_home)
+    assert code == 0 and "2016-01-19  hourly" in out and "daily_conditions" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--start", "2016-01-32", "--end", "2016-02-01"], "not a YYYY-MM-DD date"),
+    (["--start", "2016-01-19", "--end", "2016-01-18"], "is after --end"),
+    (["--start", "2017-01-01", "--end", "2017-01-02"], "no weather of site test-road"),
+    (["--site", "nowhere", "--start", "2016-01-19", "--end", "2016-01-19"],
+     "unknown site 'nowhere'"),
+])
+def test_conditions_errors_are_one_line(capsys, conditions_home, argv, message):
+    """Bad dates, start after end, no weather, unknown site: one line, exit 2."""
+    if "--site" not in argv:
+        argv = ["--site", "test-road", *argv]
+    code, out, err = run(capsys, "conditions", *argv, "--home", conditions_home)
+    assert code == 2 and message in err and err.count("\n") == 1 and out == ""
+
+
+def test_conditions_without_history(capsys, tmp_path):
+    """No database yet: one line, exit 2."""
+    code, _, err = run(capsys, "conditions", "--site", "sapporo-tollgate", "--start",
+                       "2016-01-19", "--end", "2016-01-19", "--home", str(tmp_path))
+    assert code == 2 and "no history" in err and err.count("\n") == 1

@@ -57,7 +57,15 @@ DEFAULT_THRESHOLDS = {
     "air_temp_max_c": 0.0,
     "traffic_onset_vehicles_per_h": 70.0,
     "traffic_strong_vehicles_per_h": 140.0,
+    # The keys below are this project's choices, not the paper's (see
+    # pipeline.conditions): how long the conditions must hold together to trigger a
+    # day [h], and how far back "declining accumulation" looks for the peak depth [h].
+    "min_trigger_hours": 2,
+    "snow_decline_window_hours": 24,
 }
+
+#: Keys of DEFAULT_THRESHOLDS that are this project's choices rather than the paper's.
+PROJECT_THRESHOLD_KEYS = ("min_trigger_hours", "snow_decline_window_hours")
 
 SITE_ID_PATTERN = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")
 #: Ids of cameras that ``write_calibration`` adds to a site (they name files too).
@@ -298,7 +306,11 @@ def add_site(home, site_id, timezone, name=None):
              f"timezone = {_toml_value(timezone)}", "", "[station]",
              "# How weather sources name this site's station.", "names = []", "",
              "[thresholds]", "# Zheng et al., \"Field observation\"."]
-    lines += [f"{key} = {_toml_value(value)}" for key, value in DEFAULT_THRESHOLDS.items()]
+    paper = [key for key in DEFAULT_THRESHOLDS if key not in PROJECT_THRESHOLD_KEYS]
+    lines += [f"{key} = {_toml_value(DEFAULT_THRESHOLDS[key])}" for key in paper]
+    lines += ["# This project's choices, not the paper's (see pipeline.conditions)."]
+    lines += [f"{key} = {_toml_value(DEFAULT_THRESHOLDS[key])}"
+              for key in PROJECT_THRESHOLD_KEYS]
     path = folder / f"{site_id}.toml"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return load_site(path)

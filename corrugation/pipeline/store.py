@@ -8,7 +8,9 @@ content hash); users' SQL goes to the stable views (``weather_hourly``,
 ``weather_daily``, ``traffic_hourly``, ``photos``, ``ripple_timeline``,
 ``ripple_days``) and to the run log (``ingest_runs``, ``rejected_inputs``). The ripple
 detector's results live in ``ripple_frame_results`` and ``ripple_day_results``,
-written by ``vision.timeline.analyze_camera_day`` (one day replaced per call). docs/SCHEMA.md documents every table and
+written by ``vision.timeline.analyze_camera_day`` (one day replaced per call). The
+conditions engine's verdicts live in ``conditions_results`` (view
+``daily_conditions``), written by ``conditions.evaluate_site``. docs/SCHEMA.md documents every table and
 view.
 """
 
@@ -199,7 +201,33 @@ SELECT site_id, camera_id, local_date, frames, frames_ok, frames_present, onset_
        presence_threshold, sustain_frames, growth_fraction, model_version, analysed_at
 FROM ripple_day_results;
 """),
+    (3, "conditions engine: per-site daily results and their view", """
+CREATE TABLE conditions_results (
+    site_id VARCHAR NOT NULL,
+    local_date DATE NOT NULL,
+    mode VARCHAR NOT NULL,
+    snow VARCHAR NOT NULL,
+    snow_detail VARCHAR NOT NULL,
+    temperature VARCHAR NOT NULL,
+    temperature_detail VARCHAR NOT NULL,
+    traffic VARCHAR NOT NULL,
+    traffic_detail VARCHAR NOT NULL,
+    triggered BOOLEAN NOT NULL,
+    severity VARCHAR NOT NULL,
+    hours INTEGER,
+    qualifying_hours TIMESTAMPTZ[] NOT NULL,
+    caveats VARCHAR[] NOT NULL,
+    explanation VARCHAR NOT NULL,
+    thresholds VARCHAR NOT NULL
+);
+CREATE VIEW daily_conditions AS
+SELECT site_id, local_date, mode, snow, temperature, traffic, triggered, severity,
+       hours, explanation, snow_detail, temperature_detail, traffic_detail,
+       qualifying_hours, caveats, thresholds
+FROM conditions_results;
+"""),
 ]
+
 
 #: Observation table, natural key and loaded columns, per canonical kind.
 TABLES = {

@@ -267,7 +267,7 @@ def test_migration_2_applies_to_a_version_1_database(tmp_path, monkeypatch):
                         "'2017-03-21 06:00:00+00', '/x.jpg', 1, 'exif', 'ok', [], 'r')")
             assert store.schema_version(con) == 1
     with store.writer(db) as con:
-        assert store.schema_version(con) == 2
+        assert store.schema_version(con) == store.MIGRATIONS[-1][0]
         assert con.execute("SELECT count(*) FROM photos").fetchone()[0] == 1
         views = {name: [r[0] for r in con.execute(f"DESCRIBE {name}").fetchall()]
                  for name in ("ripple_timeline", "ripple_days")}
@@ -292,7 +292,7 @@ def test_analysis_of_a_version_1_database_migrates_it(tmp_path, monkeypatch):
     summary = timeline.analyze_camera_day(db, "s", "c", DAY, timezone=ZONE)
     assert (summary["frames"], summary["frames_ok"], summary["evidence_paths"]) == (1, 0, [])
     with store.reader(db) as con:
-        assert store.schema_version(con) == 2
+        assert store.schema_version(con) == store.MIGRATIONS[-1][0]
         assert con.execute("SELECT frame_ok, starts_with(reason, 'unreadable') FROM "
                            "ripple_timeline").fetchall() == [(False, True)]
 
