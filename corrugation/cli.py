@@ -476,18 +476,22 @@ def cmd_calibrate(args):
     return 0
 
 
-def cmd_detect(args):
+def _camera_calibration(args, spec, context):
+    """The calibration of camera ``spec`` ("SITE:CAMERA"); ``context`` prefixes errors."""
     from corrugation.pipeline import sites
+
+    site_id, _, camera_id = spec.partition(":")
+    if not site_id or not camera_id:
+        raise UserError(f"{context}: give SITE:CAMERA, e.g. sapporo-tollgate:gate-north")
+    home, _ = _paths(args)
+    return sites.camera_calibration(sites.get_site(home, site_id), camera_id)
+
+
+def cmd_detect(args):
     from corrugation.pipeline.vision import detect, presence
 
-    calibration = None
-    if args.camera:
-        site_id, _, camera_id = args.camera.partition(":")
-        if not site_id or not camera_id:
-            raise UserError(f"--camera {args.camera!r}: give SITE:CAMERA, e.g."
-                            " sapporo-tollgate:gate-north")
-        home, _ = _paths(args)
-        calibration = sites.camera_calibration(sites.get_site(home, site_id), camera_id)
+    calibration = (_camera_calibration(args, args.camera, f"--camera {args.camera!r}")
+                   if args.camera else None)
     if not 0 < args.band[0] < args.band[1]:
         raise UserError(f"--band {args.band[0]:g} {args.band[1]:g}: give 0 < MIN_M < MAX_M")
     model = presence.load_model(args.model) if args.model else presence.default_model()
@@ -705,8 +709,6 @@ def _labelled_photos(args):
     """(path, label, calibration) rows of a --labels CSV (path,ripple_present[,camera])."""
     import csv
 
-    from corrugation.pipeline import sites
-
     labels_path = pathlib.Path(args.labels)
     try:
         text = labels_path.read_text(encoding="utf-8-sig")
@@ -717,7 +719,6 @@ def _labelled_photos(args):
     if missing:
         raise UserError(f"--labels {labels_path}: needs the columns path, ripple_present"
                         f" (and optionally camera as SITE:CAM); missing {sorted(missing)}")
-    home = None
     calibrations = {}
     photos = []
     for line, row in enumerate(reader, start=2):
@@ -727,14 +728,8 @@ def _labelled_photos(args):
                             f" {row['ripple_present']!r} is not true/false, yes/no or 1/0")
         camera = (row.get("camera") or "").strip()
         if camera and camera not in calibrations:
-            site_id, _, camera_id = camera.partition(":")
-            if not site_id or not camera_id:
-                raise UserError(f"--labels {labels_path}, line {line}: camera {camera!r}:"
-                                " give SITE:CAMERA")
-            if home is None:
-                home, _ = _paths(args)
-            calibrations[camera] = sites.camera_calibration(sites.get_site(home, site_id),
-                                                            camera_id)
+            calibrations[camera] = _camera_calibration(
+                args, camera, f"--labels {labels_path}, line {line}: camera {camera!r}")
         path = pathlib.Path(row["path"])
         photos.append((path if path.is_absolute() else labels_path.parent / path, label,
                        calibrations.get(camera)))

@@ -108,29 +108,16 @@ def analyze_frame(image, calibration=None, *, model=None, band_m=ROAD_BAND_M,
         analysed window's outline in the original frame [px], a list of (x, y)).
     """
     model = presence.default_model() if model is None else model
-    image = np.asarray(image)
-    original = (round(image.shape[1] * scale_to_input), round(image.shape[0] * scale_to_input))
-    reduction = working_reduction(original, calibration, band_m)
-    gray = working_grey(image, (round(original[0] / reduction), round(original[1] / reduction)))
-    scale = original[0] / gray.shape[1]
-    height, width = gray.shape
-    road_mask = (None if calibration is None
-                 else calibrated_road_mask(calibration, (width, height)))
-    quality = frame_qc.assess_frame(gray, road_mask)
-    result = {"frame_ok": quality.ok, "reason": quality.reason, "ripple_present": None,
-              "ripple_score": None, "wavelength_px": None, "wavelength_m": None,
-              "calibrated": calibration is not None, "features": None,
-              "qc": quality.metrics, "region_px": None}
-    if not quality.ok:
+    measured = measure_frame(image, calibration, band_m=band_m,
+                             scale_to_input=scale_to_input)
+    result = _result(calibration, measured["reason"] is None, measured["reason"],
+                     measured["quality"].metrics)
+    if measured["reason"] is not None:
         return result
-    try:
-        windows = road_windows(gray, calibration, band_m)
-    except ValueError as exc:
-        result.update(frame_ok=False, reason=f"road not analysable: {exc}")
-        return result
+    scale = measured["scale"]
     mode = "calibrated" if calibration is not None else "uncalibrated"
     scored = [(model.score(features, mode), features, window)
-              for features, window in window_features(windows)]
+              for features, window in measured["windows"]]
     best, features, window = max(scored, key=lambda item: item[0])
     # Calibrated windows are different sub-bands, rival hypotheses: the best one
     # decides. Uncalibrated windows are overlapping looks at the same band: their
@@ -144,6 +131,53 @@ def analyze_frame(image, calibration=None, *, model=None, band_m=ROAD_BAND_M,
         wavelength_px=float(lam * window["frame_px_per_view_px"] * scale),
         region_px=[(float(x * scale), float(y * scale)) for x, y in window["outline"]])
     return result
+
+
+def measure_frame(image, calibration=None, *, band_m=ROAD_BAND_M, scale_to_input=1.0):
+    """Everything before the presence model: working size, QC, road windows, features.
+
+    Parameters
+    ----------
+    image, calibration, band_m, scale_to_input
+        As for :func:`analyze_frame`.
+
+    Returns
+    -------
+    dict
+        ``quality`` (:class:`frame_qc.FrameQuality`), ``reason`` (None, or why the
+        frame is not analysed: its QC failure or an unanalysable road), ``windows``
+        (:func:`window_features` of :func:`road_windows`, empty with a reason) and
+        ``scale`` (original-frame pixels per working pixel [-]).
+    """
+    image = np.asarray(image)
+    original = (round(image.shape[1] * scale_to_input), round(image.shape[0] * scale_to_input))
+    reduction = working_reduction(original, calibration, band_m)
+    gray = working_grey(image, (round(original[0] / reduction), round(original[1] / reduction)))
+    height, width = gray.shape
+    road_mask = (None if calibration is None
+                 else calibrated_road_mask(calibration, (width, height)))
+    quality = frame_qc.assess_frame(gray, road_mask)
+    measured = {"quality": quality, "reason": quality.reason, "windows": [],
+                "scale": original[0] / width}
+    if quality.ok:
+        try:
+            measured["windows"] = window_features(road_windows(gray, calibration, band_m))
+        except ValueError as exc:
+            measured["reason"] = f"road not analysable: {exc}"
+    return measured
+
+
+def sub_bands(band_m):
+    """The calibrated sub-bands of a band [m]: split at its geometric middle.
+
+    Longer waves stay resolvable much farther down the road than the shortest, so
+    the short waves are read on a near top view and the long ones on a coarser one
+    reaching as far as they are resolvable; the two overlap by
+    :data:`SUB_BAND_OVERLAP` on each side of the middle.
+    """
+    lo, hi = band_m
+    middle = math.sqrt(lo * hi)
+    return [(lo, min(hi, middle * SUB_BAND_OVERLAP)), (max(lo, middle / SUB_BAND_OVERLAP), hi)]
 
 
 def road_windows(gray, calibration=None, band_m=ROAD_BAND_M):
@@ -280,10 +314,7 @@ def analyze_path(path, calibration=None, *, model=None, band_m=ROAD_BAND_M):
     try:
         gray, reduction = read_grey(path, calibration, band_m)
     except ValueError as exc:
-        return {"path": str(path), "frame_ok": False, "reason": f"unreadable: {exc}",
-                "ripple_present": None, "ripple_score": None, "wavelength_px": None,
-                "wavelength_m": None, "calibrated": calibration is not None,
-                "features": None, "qc": {}, "region_px": None}
+        return {"path": str(path), **_result(calibration, False, f"unreadable: {exc}", {})}
     result = analyze_frame(gray, calibration, model=model, band_m=band_m,
                            scale_to_input=reduction)
     return {"path": str(path), **result}
@@ -321,6 +352,14 @@ def analyze_paths(paths, calibration=None, *, model=None, band_m=ROAD_BAND_M,
                        processes=len(paths) >= PROCESS_POOL_MIN_FRAMES)
 
 
+def _result(calibration, frame_ok, reason, qc):
+    """An :func:`analyze_frame` result without a ripple verdict (yet)."""
+    return {"frame_ok": frame_ok, "reason": reason, "ripple_present": None,
+            "ripple_score": None, "wavelength_px": None, "wavelength_m": None,
+            "calibrated": calibration is not None, "features": None, "qc": qc,
+            "region_px": None}
+
+
 def working_grey(image, size_px=None):
     """The frame as grey uint8, reduced (area averaging) to ``size_px`` (w, h) if smaller.
 
@@ -354,19 +393,9 @@ def calibrated_road_mask(calibration, size):
 
 
 def _calibrated_windows(gray, calibration, band_m):
-    """Analysis windows of a calibrated frame: top views per sub-band.
-
-    Longer waves stay resolvable much farther down the road than the shortest, so
-    the band is split at its geometric middle (:data:`SUB_BAND_OVERLAP` wide on
-    each side): the short waves are read on the near top view, the long ones on a
-    coarser one reaching as far as they are resolvable.
-    """
-    lo, hi = band_m
-    middle = math.sqrt(lo * hi)
-    sub_bands = [(lo, min(hi, middle * SUB_BAND_OVERLAP)),
-                 (max(lo, middle / SUB_BAND_OVERLAP), hi)]
+    """Analysis windows of a calibrated frame: a top view per :func:`sub_bands` band."""
     windows = []
-    for sub_band in sub_bands:
+    for sub_band in sub_bands(band_m):
         try:
             view = calib.top_view(gray, calibration, shortest_wavelength_m=sub_band[0])
         except ValueError:

@@ -471,9 +471,7 @@ def _along_road(flat, weight, lam_lo, lam_hi):
     # Each covered strip's own peak at k0 over its own octave background: ripples
     # cross the whole road, so every strip sees them; a chance peak of the mean
     # spectrum is in few strips.
-    lo, hi = np.searchsorted(freqs, [freqs[k0] / 2, 2 * freqs[k0]])
-    around = np.arange(lo, hi, PADDING_FACTOR)
-    around = around[np.abs(freqs[around] - freqs[k0]) > lobe]
+    around = _octave_bins(freqs, k0, lobe, PADDING_FACTOR)
     used_strips = strip_weight > 0
     agreement = 0.0
     if around.size and used_strips.any():
@@ -507,12 +505,17 @@ def _window_autocorrelation(n_rows, nfft):
     return acf
 
 
-def _octave_background(power, freqs, k, lobe, step=1):
-    """Median power within an octave of bin ``k`` (f/2 to 2f), its main lobe excluded."""
+def _octave_bins(freqs, k, lobe, step=1):
+    """Every ``step``-th bin within an octave of bin ``k`` (f/2 to 2f), its main lobe out."""
     f = freqs[k]
     lo, hi = np.searchsorted(freqs, [f / 2, 2 * f * (1 + 1e-12)])
     around = np.arange(lo, hi, step)
-    around = around[np.abs(freqs[around] - f) > lobe]
+    return around[np.abs(freqs[around] - f) > lobe]
+
+
+def _octave_background(power, freqs, k, lobe, step=1):
+    """Median power of :func:`_octave_bins` (0 when there are none)."""
+    around = _octave_bins(freqs, k, lobe, step)
     return float(np.median(power[around])) if around.size else 0.0
 
 

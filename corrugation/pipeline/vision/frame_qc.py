@@ -303,23 +303,25 @@ def _reference_size(luminance, road, scale):
     height, width = luminance.shape
     if scale >= 1.0:
         return luminance.astype(np.float32), road
-    size = (max(1, round(width * scale)), max(1, round(height * scale)))
-    small = cv2.resize(luminance, size, interpolation=cv2.INTER_AREA).astype(np.float32)
-    small_road = cv2.resize(road.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0
+    small, small_road = _resized(luminance, road, (max(1, round(width * scale)),
+                                                   max(1, round(height * scale))))
     if not small_road.any():
         raise ValueError("the road mask vanishes at the reference size")
-    return small, small_road
+    return small.astype(np.float32), small_road
 
 
 def _reduce(luminance, road, factor):
-    """Luminance and road mask reduced by an integer factor (area averaging)."""
+    """Luminance and road mask reduced by an integer factor (the inputs if it vanishes)."""
     height, width = luminance.shape
-    size = (max(1, width // factor), max(1, height // factor))
+    small, small_road = _resized(luminance, road, (max(1, width // factor),
+                                                   max(1, height // factor)))
+    return (small, small_road) if small_road.any() else (luminance, road)
+
+
+def _resized(luminance, road, size):
+    """Luminance by area averaging and the road mask by nearest pixel, at ``size`` (w, h)."""
     small = cv2.resize(luminance, size, interpolation=cv2.INTER_AREA)
-    small_road = cv2.resize(road.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0
-    if not small_road.any():
-        return luminance, road
-    return small, small_road
+    return small, cv2.resize(road.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0
 
 
 def _laplacian_variance(luminance, road):

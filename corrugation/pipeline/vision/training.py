@@ -26,7 +26,7 @@ random per frame; a bare list of values is a choice.
 import numpy as np
 
 from corrugation.parallel import ordered_map
-from corrugation.pipeline.vision import detect, features, frame_qc, scenes
+from corrugation.pipeline.vision import detect, features, scenes
 
 #: Per split: spec field -> range or choice (see the module docstring), plus
 #: ``rippled_share`` (share of frames with ripples) and ``seed_offset`` (added to
@@ -112,13 +112,9 @@ def paving_windows(n_images, seed):
     """
     rng = np.random.default_rng((seed, 99))
     windows = {"calibrated": [], "uncalibrated": []}
-    lo, hi = detect.ROAD_BAND_M
-    middle = np.sqrt(lo * hi)
-    sub_bands = [(lo, min(hi, middle * detect.SUB_BAND_OVERLAP)),
-                 (max(lo, middle / detect.SUB_BAND_OVERLAP), hi)]
     for _ in range(n_images):
         image = paving_texture(rng)
-        for band in sub_bands:
+        for band in detect.sub_bands(detect.ROAD_BAND_M):
             windows["calibrated"].append(features.ripple_features(
                 image, pixel_size_m=PAVING_PIXEL_M, band_m=band))
         windows["uncalibrated"] += [f for f, _ in detect.window_features(
@@ -270,16 +266,10 @@ def _measure_photo(photo):
             gray, reduction = detect.read_grey(path, mode_calibration)
         except ValueError as exc:
             return f"unreadable: {exc}"
-        mask = (None if mode_calibration is None else
-                detect.calibrated_road_mask(mode_calibration, gray.shape[::-1]))
-        quality = frame_qc.assess_frame(gray, mask)
-        if not quality.ok:
-            return quality.reason
-        try:
-            windows = detect.road_windows(gray, mode_calibration)
-        except ValueError as exc:
-            return f"road not analysable: {exc}"
-        result[mode] = [f for f, _ in detect.window_features(windows)]
+        measured = detect.measure_frame(gray, mode_calibration, scale_to_input=reduction)
+        if measured["reason"] is not None:
+            return measured["reason"]
+        result[mode] = [f for f, _ in measured["windows"]]
     return result
 
 
@@ -306,31 +296,16 @@ def recipe(split, n_frames, seed):
 
 def _measure(spec):
     """Render one spec and measure its windows in both modes, as the detector would."""
-    import cv2
-
     # render_scene has already put the frame through the spec's JPEG round trip.
     image, truth = scenes.render_scene(spec)
     result = {"spec": spec, "ripple_present": truth.ripple_present,
               "ripple_wavelength_m": truth.ripple_wavelength_m}
-    size = (spec.image_width_px, spec.image_height_px)
     for mode, calibration in (("calibrated", truth_calibration(truth)),
                               ("uncalibrated", None)):
-        reduction = detect.working_reduction(size, calibration)
-        gray = detect.working_grey(image, (size[0] // reduction, size[1] // reduction))
-        polygon = None if calibration is None else calibration.polygon_px(gray.shape[::-1])
-        mask = None
-        if polygon is not None:
-            mask = np.zeros(gray.shape, np.uint8)
-            cv2.fillPoly(mask, [np.round(polygon).astype(np.int32)], 1)
-        quality = frame_qc.assess_frame(gray, mask)
-        windows = []
-        if quality.ok:
-            try:
-                windows = [f for f, _ in detect.window_features(
-                    detect.road_windows(gray, calibration))]
-            except ValueError:
-                windows = []
-        result[mode] = {"qc_ok": quality.ok, "reason": quality.reason, "windows": windows}
+        measured = detect.measure_frame(image, calibration)
+        quality = measured["quality"]
+        result[mode] = {"qc_ok": quality.ok, "reason": quality.reason,
+                        "windows": [f for f, _ in measured["windows"]]}
     return result
 
 
