@@ -18,8 +18,10 @@ Speed
     alternating, times bare decoding (``cv2.imread`` in colour, full size, on a
     thread pool: OpenCV's decoder releases the GIL) and the detector
     (:func:`detect.analyze_paths`: reduced decode, QC, road views, features, model,
-    on its process pool), both with one worker per CPU and OpenCV's own threading
-    off so the pools alone use the cores. Prints frames/s of both and their ratio.
+    on the shared process pool, whose workers are kept between calls), both with one
+    worker per CPU and OpenCV's own threading off so the pools alone use the cores.
+    A warm-up run of each comes first (the pool's start, caches, compiled kernels).
+    Prints frames/s of both and their ratio.
     Target: the detector at >= 70 % of decode-only throughput.
 """
 

@@ -1,10 +1,18 @@
 """Ordered parallel map with progress, shared by the sweeps, the detector and training."""
 
 import concurrent.futures
+import multiprocessing
 import os
+import threading
+
+import cv2
+import threadpoolctl
 
 #: Chunks per worker of a process pool's items.
 CHUNKS_PER_WORKER = 4
+
+_PROCESS_POOLS = {}
+_POOLS_LOCK = threading.Lock()
 
 
 def ordered_map(function, items, *, workers=None, progress=None, processes=False):
@@ -21,8 +29,9 @@ def ordered_map(function, items, *, workers=None, progress=None, processes=False
     progress : callable, optional
         Called with (done, total) as items complete (per chunk on processes).
     processes : bool
-        A process pool (for Python-bound work that holds the GIL) instead of threads
-        (for NumPy, OpenCV and numba work that releases it).
+        The shared process pool of :func:`process_pool` (for Python-bound work that
+        holds the GIL) instead of threads (for NumPy, OpenCV and numba work that
+        releases it).
 
     Returns
     -------
@@ -34,18 +43,73 @@ def ordered_map(function, items, *, workers=None, progress=None, processes=False
     # CHUNKS_PER_WORKER per worker, so progress still moves and the load balances.
     size = max(1, len(items) // (CHUNKS_PER_WORKER * workers)) if processes else 1
     chunks = [items[i:i + size] for i in range(0, len(items), size)]
-    pool_type = (concurrent.futures.ProcessPoolExecutor if processes
-                 else concurrent.futures.ThreadPoolExecutor)
+    if processes:
+        preload = [getattr(function, "func", function).__module__]
+        return _collect(process_pool(workers, preload), function, chunks, len(items),
+                        progress)
+    with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
+        return _collect(pool, function, chunks, len(items), progress)
+
+
+def process_pool(workers, preload=()):
+    """The process pool of ``workers`` processes, created once and kept for reuse.
+
+    Keeping the workers keeps what they cache (a camera's geometry, compiled
+    kernels, imported modules), which a pool per call would rebuild every time.
+    Workers are started by a fork server, not forked from this process: a fork
+    copies whatever state this process's other threads (OpenCV's and BLAS's
+    pools, a Prefect runner's) left in their locks, and the child can deadlock on
+    it. Each worker runs BLAS and OpenCV on one thread (:func:`_single_threaded`).
+
+    Parameters
+    ----------
+    workers : int
+        Number of processes.
+    preload : sequence of str
+        Modules the fork server imports once, before it forks the workers (honoured
+        when the server starts, by the first pool).
+    """
+    with _POOLS_LOCK:
+        pool = _PROCESS_POOLS.get(workers)
+        if pool is None:
+            context = multiprocessing.get_context("forkserver")
+            context.set_forkserver_preload(["__main__", *preload])
+            pool = concurrent.futures.ProcessPoolExecutor(
+                max_workers=workers, mp_context=context, initializer=_single_threaded)
+            _PROCESS_POOLS[workers] = pool
+        return pool
+
+
+def _single_threaded():
+    """Keep native libraries to one thread in a pool worker.
+
+    The workers are the parallelism: BLAS's and OpenCV's own thread pools on top
+    of them oversubscribe the cores, and on the small arrays of one frame BLAS
+    threads cost more than they give (the detector ran at half speed).
+    """
+    threadpoolctl.threadpool_limits(1)
+    cv2.setNumThreads(1)
+
+
+def _collect(pool, function, chunks, total, progress):
+    """Submit the chunks, call ``progress`` as they finish, return results in order."""
     results = [None] * len(chunks)
     done = 0
-    with pool_type(max_workers=workers) as pool:
+    try:
         futures = {pool.submit(_apply, function, chunk): i for i, chunk in enumerate(chunks)}
         for future in concurrent.futures.as_completed(futures):
             index = futures[future]
             results[index] = future.result()
             done += len(chunks[index])
             if progress is not None:
-                progress(done, len(items))
+                progress(done, total)
+    except concurrent.futures.process.BrokenProcessPool:
+        # A worker died (killed, out of memory): the next call gets a fresh pool.
+        with _POOLS_LOCK:
+            for key, kept in list(_PROCESS_POOLS.items()):
+                if kept is pool:
+                    del _PROCESS_POOLS[key]
+        raise
     return [result for chunk in results for result in chunk]
 
 

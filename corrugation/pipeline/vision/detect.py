@@ -344,8 +344,9 @@ def analyze_paths(paths, calibration=None, *, model=None, band_m=ROAD_BAND_M,
     paths = [str(path) for path in paths]
     model = presence.default_model() if model is None else model
     # The analysis is many small NumPy steps that hold the GIL between OpenCV calls:
-    # threads barely scale, processes do. A process pool costs a fork and pickling
-    # the model and calibration once per frame, worth it from a few frames per worker.
+    # threads barely scale, processes do. The shared pool is started once per
+    # process (parallel.process_pool); each call pickles the model and calibration
+    # per chunk, worth it from a few frames per worker.
     task = functools.partial(analyze_path, calibration=calibration, model=model,
                              band_m=band_m)
     return ordered_map(task, paths, workers=workers, progress=progress,

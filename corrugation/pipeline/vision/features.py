@@ -143,7 +143,9 @@ import math
 import typing
 
 import cv2
+import numba
 import numpy as np
+import scipy.fft
 
 #: Default band in pixels when uncalibrated, as fractions of the region's length
 #: along the road: from 1/50 (shorter waves are a few pixels in a typical 480-row
@@ -415,18 +417,17 @@ def _along_road(flat, weight, lam_lo, lam_hi):
     n_rows, n_cols = flat.shape
     strip = min(n_cols, max(1, round(lam_lo)))
     n_strips = n_cols // strip
-    used = n_strips * strip
-    sums = flat[:, :used].reshape(n_rows, n_strips, strip).sum(axis=2)
-    counts = weight[:, :used].reshape(n_rows, n_strips, strip).sum(axis=2)
+    strips = _strip_matrix(n_cols, strip, n_strips)
+    sums, counts = flat @ strips, weight @ strips
     covered = counts > 0
     profiles = np.where(covered, sums / np.maximum(counts, 1e-9), 0.0)
     profiles -= profiles.sum(axis=0) / np.maximum(covered.sum(axis=0), 1)
     profiles *= covered
     strip_weight = covered.mean(axis=0)
 
-    window = np.hanning(n_rows).astype(np.float32)
+    window = _hann(n_rows)
     nfft = 1 << math.ceil(math.log2(PADDING_FACTOR * n_rows))
-    spectra = np.fft.rfft(profiles.T * window, n=nfft, axis=1)
+    spectra = scipy.fft.rfft(profiles.T * window, n=nfft, axis=1)
     power = (spectra.real ** 2 + spectra.imag ** 2).T @ strip_weight / strip_weight.sum()
     freqs = np.fft.rfftfreq(nfft)
     lobe = MAIN_LOBE_BINS / n_rows
@@ -435,7 +436,10 @@ def _along_road(flat, weight, lam_lo, lam_hi):
     if in_band.size == 0:
         raise ValueError(f"the band [{lam_lo:.2f}, {lam_hi:.2f}] px is narrower than the"
                          " spectral resolution")
-    k0 = _dominant_peak(power, freqs, in_band, lobe)
+    # Every argument given: numba's fast dispatch does not take omitted defaults.
+    k0 = int(_dominant_peak(power, freqs, int(in_band[0]), int(in_band[-1]), lobe,
+                            PADDING_FACTOR, MAX_PEAK_CANDIDATES, MAX_SUBHARMONIC,
+                            SUBHARMONIC_POWER, SUBHARMONIC_RATIO))
     f0 = freqs[k0]
     if in_band[0] < k0 < in_band[-1]:
         left, mid, right = np.log(power[k0 - 1:k0 + 2] + 1e-300)
@@ -443,11 +447,13 @@ def _along_road(flat, weight, lam_lo, lam_hi):
         if curvature < 0:
             f0 += 0.5 * (left - right) / curvature / nfft
 
-    background = _octave_background(power, freqs, k0, lobe)
+    background = _octave_background(power, freqs, k0, lobe, 1)
 
     def window_energy(k):
         half_width = lobe + k * HARMONIC_SPREAD * f0
-        return float(power[np.abs(freqs - k * f0) <= half_width].sum()), half_width
+        lo = np.searchsorted(freqs, k * f0 - half_width, side="left")
+        hi = np.searchsorted(freqs, k * f0 + half_width, side="right")
+        return float(power[lo:hi].sum()), half_width
 
     fundamental, _ = window_energy(1)
     harmonics = 0.0
@@ -461,7 +467,7 @@ def _along_road(flat, weight, lam_lo, lam_hi):
     # Only lags up to half the length are read; the window's own autocorrelation
     # falls to 0 at the full length.
     max_lag = n_rows // 2 + 1
-    acf = np.fft.irfft(power, n=nfft)[:max_lag]
+    acf = scipy.fft.irfft(power, n=nfft)[:max_lag]
     acf_window = _window_autocorrelation(n_rows, nfft)[:max_lag]
     acf = acf / acf_window
     acf = acf / acf[0] if acf[0] > 0 else np.zeros_like(acf)
@@ -475,7 +481,7 @@ def _along_road(flat, weight, lam_lo, lam_hi):
     used_strips = strip_weight > 0
     agreement = 0.0
     if around.size and used_strips.any():
-        strip_power = spectra[used_strips][:, np.append(around, k0)]
+        strip_power = spectra[:, np.append(around, k0)][used_strips]
         strip_power = strip_power.real ** 2 + strip_power.imag ** 2
         strip_background = np.median(strip_power[:, :-1], axis=1)
         agreement = float(np.mean(strip_power[:, -1] >= STRIP_PEAK_RATIO * strip_background))
@@ -497,6 +503,24 @@ def _along_road(flat, weight, lam_lo, lam_hi):
 
 
 @functools.lru_cache(maxsize=32)
+def _strip_matrix(n_cols, strip, n_strips):
+    """(n_cols, n_strips) float32 0/1 matrix summing ``strip`` adjacent columns per strip."""
+    matrix = np.zeros((n_cols, n_strips), np.float32)
+    used = np.arange(n_strips * strip)
+    matrix[used, used // strip] = 1.0
+    matrix.flags.writeable = False
+    return matrix
+
+
+@functools.lru_cache(maxsize=32)
+def _hann(n_rows):
+    """The Hann window of ``n_rows`` samples, float32, read-only."""
+    window = np.hanning(n_rows).astype(np.float32)
+    window.flags.writeable = False
+    return window
+
+
+@functools.lru_cache(maxsize=32)
 def _window_autocorrelation(n_rows, nfft):
     """Autocorrelation of the Hann window of ``n_rows`` samples, zero-padded to nfft."""
     window = np.hanning(n_rows)
@@ -513,43 +537,73 @@ def _octave_bins(freqs, k, lobe, step=1):
     return around[np.abs(freqs[around] - f) > lobe]
 
 
-def _octave_background(power, freqs, k, lobe, step=1):
+# The peak search reads an octave median per candidate peak: compiled, it is one call
+# instead of a few dozen small NumPy ones per window.
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def _octave_background(power, freqs, k, lobe, step):
     """Median power of :func:`_octave_bins` (0 when there are none)."""
-    around = _octave_bins(freqs, k, lobe, step)
-    return float(np.median(power[around])) if around.size else 0.0
+    f = freqs[k]
+    lo = np.searchsorted(freqs, f / 2)
+    hi = np.searchsorted(freqs, 2 * f * (1 + 1e-12))
+    values = np.empty(max(0, (hi - lo + step - 1) // step))
+    n = 0
+    for i in range(lo, hi, step):
+        if abs(freqs[i] - f) > lobe:
+            values[n] = power[i]
+            n += 1
+    return np.median(values[:n]) if n else 0.0
 
 
-def _dominant_peak(power, freqs, in_band, lobe):
+@_jit
+def _peak_ratio(power, freqs, k, lobe, step):
+    return power[k] / max(_octave_background(power, freqs, k, lobe, step), 1e-300)
+
+
+@_jit
+def _dominant_peak(power, freqs, first, last, lobe, step, max_candidates, max_subharmonic,
+                   subharmonic_power, subharmonic_ratio):
     """Bin of the band's local maximum standing highest above its octave background.
 
-    Picking the highest power instead would pick the broad low-frequency hump of a
-    shadow or an uneven snow surface over a narrow ripple peak that stands hundreds of
-    times above its surroundings. The background is read on every
-    :data:`PADDING_FACTOR`-th bin (the independent ones) to keep the search cheap.
+    The band is bins ``first`` to ``last`` (included); at most ``max_candidates``
+    local maxima (the highest) are compared (:data:`MAX_PEAK_CANDIDATES`). Picking
+    the highest power instead would pick the broad low-frequency hump of a shadow or
+    an uneven snow surface over a narrow ripple peak that stands hundreds of times
+    above its surroundings. The background is read on every ``step``-th bin
+    (:data:`PADDING_FACTOR`, the independent ones) to keep the search cheap. The
+    subharmonic rule's numbers are :data:`MAX_SUBHARMONIC`,
+    :data:`SUBHARMONIC_POWER` and :data:`SUBHARMONIC_RATIO`.
     """
-    band = power[in_band]
-    interior = np.flatnonzero((band[1:-1] > band[:-2]) & (band[1:-1] >= band[2:])) + 1
-    if interior.size == 0:
-        return int(in_band[np.argmax(band)])
-    candidates = in_band[interior]
-    if candidates.size > MAX_PEAK_CANDIDATES:
-        candidates = candidates[np.argsort(power[candidates])[-MAX_PEAK_CANDIDATES:]]
-    def ratio(k):
-        return power[k] / max(_octave_background(power, freqs, k, lobe, PADDING_FACTOR), 1e-300)
-
-    ratios = [ratio(k) for k in candidates]
+    band = power[first:last + 1]
+    interior = np.empty(band.size, np.int64)
+    n = 0
+    for j in range(1, band.size - 1):
+        if band[j] > band[j - 1] and band[j] >= band[j + 1]:
+            interior[n] = first + j
+            n += 1
+    if n == 0:
+        return first + int(np.argmax(band))
+    candidates = interior[:n]
+    if n > max_candidates:
+        candidates = candidates[np.argsort(power[candidates])[-max_candidates:]]
+    ratios = np.empty(candidates.size)
+    for i in range(candidates.size):
+        ratios[i] = _peak_ratio(power, freqs, candidates[i], lobe, step)
     best = int(np.argmax(ratios))
-    k0, r0 = int(candidates[best]), ratios[best]
+    k0, r0 = candidates[best], ratios[best]
     # Thin sharp lines (joints, markings) put peaks as high as the fundamental's at
     # its harmonics: the fundamental is the lowest subharmonic of the pick that
     # stands nearly as high.
-    for m in range(MAX_SUBHARMONIC, 1, -1):
-        near = candidates[np.abs(freqs[candidates] - freqs[k0] / m) <= lobe]
-        if near.size:
-            k = int(near[np.argmax(power[near])])
-            if (power[k] >= SUBHARMONIC_POWER * power[k0]
-                    and ratio(k) >= SUBHARMONIC_RATIO * r0):
-                return k
+    for m in range(max_subharmonic, 1, -1):
+        k = -1
+        for c in candidates:
+            if abs(freqs[c] - freqs[k0] / m) <= lobe and (k < 0 or power[c] > power[k]):
+                k = c
+        if (k >= 0 and power[k] >= subharmonic_power * power[k0]
+                and _peak_ratio(power, freqs, k, lobe, step) >= subharmonic_ratio * r0):
+            return k
     return k0
 
 
@@ -560,26 +614,31 @@ def _plane(flat, weight, lam_lo, lam_hi):
     padded = np.zeros(grid.padded_shape, np.float32)
     padded[:n_rows, :n_cols] = flat * weight * grid.window
     dft = cv2.dft(padded, flags=cv2.DFT_COMPLEX_OUTPUT)
-    block = dft[grid.block]
+    # The block around DC in centred order, from four contiguous corners of the DFT.
+    (ky, kx), (pad_rows, pad_cols) = grid.half_block, grid.padded_shape
+    rows = np.concatenate((dft[pad_rows - ky:], dft[:ky + 1]))
+    block = np.concatenate((rows[:, pad_cols - kx:], rows[:, :kx + 1]), axis=1)
     power = block[..., 0] ** 2 + block[..., 1] ** 2
-    fx, fy, radius, angle, annulus = grid.fx, grid.fy, grid.radius, grid.angle, grid.annulus
-    f_hi, f_lo = 1.0 / lam_lo, 1.0 / lam_hi
     across_energy = float(power[grid.across].sum())
     orientation = (float(power[grid.along].sum()) / across_energy if across_energy > 0
                    else math.inf)
 
-    white = cv2.blur(_whiten(power, radius, annulus, f_lo, f_hi, n_rows, n_cols), (3, 3))
+    white = cv2.blur(_whiten(power, grid), (3, 3))
     candidates = grid.along_flat
     peak = candidates[np.argmax(white.ravel()[candidates])]
-    peak_angle = float(angle.ravel()[peak])
-    off_angle = np.abs((angle - peak_angle + 90.0) % 180.0 - 90.0)
+    peak_angle = float(grid.angle.ravel()[peak])
+    # Off the dominant line, on the annulus' own bins only.
+    off_angle = np.abs((grid.annulus_angle - peak_angle + 90.0) % 180.0 - 90.0)
     direction = np.radians(peak_angle)
-    off_line = np.abs(fx * math.cos(direction) - fy * math.sin(direction))
+    off_line = np.abs(grid.annulus_fx * math.cos(direction)
+                      - grid.annulus_fy * math.sin(direction))
     lobe = MAIN_LOBE_BINS / min(n_rows, n_cols)
-    elsewhere = annulus & (off_angle > DOMINANT_CONE_DEG) & (off_line > lobe)
+    elsewhere = (off_angle > DOMINANT_CONE_DEG) & (off_line > lobe)
+    white_annulus = white[grid.annulus]
     return {
         "orientation_ratio": orientation,
-        "cross_periodicity": float(white[elsewhere].max()) if elsewhere.any() else 0.0,
+        "cross_periodicity": (float(white_annulus[elsewhere].max()) if elsewhere.any()
+                              else 0.0),
         "wave_angle_deg": peak_angle,
     }
 
@@ -589,22 +648,26 @@ class _PlaneGrid(typing.NamedTuple):
 
     window: np.ndarray
     padded_shape: tuple
-    block: tuple
-    fx: np.ndarray
-    fy: np.ndarray
-    radius: np.ndarray
+    half_block: tuple
     angle: np.ndarray
     annulus: np.ndarray
     along: np.ndarray
     across: np.ndarray
     along_flat: np.ndarray
+    annulus_fx: np.ndarray
+    annulus_fy: np.ndarray
+    annulus_angle: np.ndarray
+    ring: np.ndarray
+    ring_counts: np.ndarray
 
 
 @functools.lru_cache(maxsize=32)
 def _plane_grid(n_rows, n_cols, lam_lo, lam_hi):
-    """The 2-D spectrum's window, padding, wave-number block and sectors (cached).
+    """The 2-D spectrum's window, padding, wave-number block, sectors and rings (cached).
 
     A camera's top view has the same size in every frame, so this is computed once.
+    Rings of the annulus grow by :data:`RING_RATIO` but are at least 1.5 bins wide so
+    each holds enough bins.
     """
     window = (np.hanning(n_rows)[:, None] * np.hanning(n_cols)[None, :]).astype(np.float32)
     # Zero-padding to sizes with small prime factors: a prime side (a mask's bounding
@@ -624,28 +687,29 @@ def _plane_grid(n_rows, n_cols, lam_lo, lam_hi):
     annulus = (radius >= f_lo) & (radius <= f_hi)
     along = annulus & (np.abs(angle) <= ALONG_SECTOR_DEG)
     across = annulus & (np.abs(angle) >= 90.0 - ALONG_SECTOR_DEG)
-    arrays = [window, fx, fy, radius, angle, annulus, along, across]
-    for array in arrays:
-        array.flags.writeable = False
-    return _PlaneGrid(window, (pad_rows, pad_cols), np.ix_(iy % pad_rows, ix % pad_cols),
-                      fx, fy, radius, angle, annulus, along, across, np.flatnonzero(along))
-
-
-def _whiten(power, radius, annulus, f_lo, f_hi, n_rows, n_cols):
-    """2-D power over the geometric mean of its ring (0 outside the annulus), float32.
-
-    Rings grow by :data:`RING_RATIO` but are at least 1.5 bins wide so each holds
-    enough bins; the geometric mean (mean log) is hardly moved by a few peaks.
-    """
     step = 1.5 / min(n_rows, n_cols)
     edges = [f_lo]
     while edges[-1] < f_hi:
         edges.append(max(edges[-1] * RING_RATIO, edges[-1] + step))
     ring = np.searchsorted(edges, radius[annulus], side="right") - 1
-    log_power = np.log(power[annulus] + 1e-30)
-    n_rings = len(edges)
-    mean_log = (np.bincount(ring, weights=log_power, minlength=n_rings)
-                / np.maximum(np.bincount(ring, minlength=n_rings), 1))
+    ring_counts = np.maximum(np.bincount(ring, minlength=len(edges)), 1)
+    arrays = [window, angle, annulus, along, across, ring, ring_counts]
+    annulus_arrays = [np.broadcast_to(fx, radius.shape)[annulus],
+                      np.broadcast_to(fy, radius.shape)[annulus], angle[annulus]]
+    for array in arrays + annulus_arrays:
+        array.flags.writeable = False
+    return _PlaneGrid(window, (pad_rows, pad_cols), (ky, kx), angle, annulus, along, across,
+                      np.flatnonzero(along), *annulus_arrays, ring, ring_counts)
+
+
+def _whiten(power, grid):
+    """2-D power over the geometric mean of its ring (0 outside the annulus), float32.
+
+    The geometric mean (mean log) is hardly moved by a few peaks.
+    """
+    log_power = np.log(power[grid.annulus] + 1e-30)
+    mean_log = (np.bincount(grid.ring, weights=log_power, minlength=grid.ring_counts.size)
+                / grid.ring_counts)
     white = np.zeros(power.shape, np.float32)
-    white[annulus] = np.exp(log_power - mean_log[ring])
+    white[grid.annulus] = np.exp(log_power - mean_log[grid.ring])
     return white

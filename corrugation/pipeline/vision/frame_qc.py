@@ -224,7 +224,7 @@ def assess_frame(image, road_mask=None, *, min_mean_luminance=MIN_MEAN_LUMINANCE
     luminance, road = _luminance_and_road(image, road_mask)
     scale = REFERENCE_LONG_SIDE_PX / max(luminance.shape)
     luminance, road = _crop_to_road(luminance, road, math.ceil(CROP_MARGIN_PX / min(scale, 1.0)))
-    road_u8 = road.astype(np.uint8)
+    road_u8 = road.view(np.uint8)
     # cv2.meanStdDev sums in double precision over the mask, without a copy.
     mean, std = (float(v[0, 0]) for v in cv2.meanStdDev(luminance, mask=road_u8))
     saturated = cv2.countNonZero((luminance >= saturation_level).view(np.uint8) & road_u8)
@@ -237,9 +237,9 @@ def assess_frame(image, road_mask=None, *, min_mean_luminance=MIN_MEAN_LUMINANCE
     small, small_road = _reference_size(luminance, road, scale)
     metrics["laplacian_variance"] = _laplacian_variance(small, small_road)
     metrics["occluded_fraction"] = _occluded_fraction(
-        *_reduce(small, small_road, OCCLUSION_REDUCTION), occlusion_brightness, occlusion_edge_gradient,
-        occlusion_edge_density)
-    metrics["road_pixels"] = int(small_road.sum())
+        *_reduce(small.astype(np.float32), small_road, OCCLUSION_REDUCTION),
+        occlusion_brightness, occlusion_edge_gradient, occlusion_edge_density)
+    metrics["road_pixels"] = cv2.countNonZero(small_road.view(np.uint8))
 
     checks = (
         (metrics["mean_luminance"] < min_mean_luminance,
@@ -277,7 +277,8 @@ def _luminance_and_road(image, road_mask):
     if road_mask is None:
         road = _default_road_mask(*luminance.shape)
     else:
-        road = np.asarray(road_mask) != 0
+        road = np.asarray(road_mask)
+        road = road if road.dtype == bool else road != 0
         if road.shape != luminance.shape:
             raise ValueError(f"road_mask shape {road.shape} differs from the frame's"
                              f" {luminance.shape}")
@@ -292,22 +293,22 @@ def _crop_to_road(luminance, road, margin):
     The checks only read road pixels; the margin (more than the filters' reach)
     keeps their neighbourhoods, so cropping changes little but the cost.
     """
-    x, y, w, h = cv2.boundingRect(road.astype(np.uint8))
+    x, y, w, h = cv2.boundingRect(road.view(np.uint8))
     rows = slice(max(0, y - margin), min(road.shape[0], y + h + margin))
     cols = slice(max(0, x - margin), min(road.shape[1], x + w + margin))
     return luminance[rows, cols], road[rows, cols]
 
 
 def _reference_size(luminance, road, scale):
-    """Luminance (float32) and road mask reduced by ``scale`` when it is below 1."""
+    """Luminance (uint8) and road mask reduced by ``scale`` when it is below 1."""
     height, width = luminance.shape
     if scale >= 1.0:
-        return luminance.astype(np.float32), road
+        return luminance, road
     small, small_road = _resized(luminance, road, (max(1, round(width * scale)),
                                                    max(1, round(height * scale))))
     if not small_road.any():
         raise ValueError("the road mask vanishes at the reference size")
-    return small.astype(np.float32), small_road
+    return small, small_road
 
 
 def _reduce(luminance, road, factor):
@@ -326,13 +327,15 @@ def _resized(luminance, road, size):
 
 def _laplacian_variance(luminance, road):
     """Variance of the 3 x 3 Laplacian over the road, luminance scaled to REFERENCE_MEAN."""
-    road_u8 = road.astype(np.uint8)
+    road_u8 = road.view(np.uint8)
     mean = cv2.mean(luminance, mask=road_u8)[0]
     if mean <= 0:
         return 0.0
     # The Laplacian is linear: scaling its variance by (REFERENCE_MEAN / mean)^2 is
-    # scaling the luminance first, without the image-sized product.
-    laplacian = cv2.Laplacian(luminance, cv2.CV_32F, ksize=1)
+    # scaling the luminance first, without the image-sized product. Of uint8 grey
+    # it is an exact int16.
+    laplacian = cv2.Laplacian(luminance, cv2.CV_16S if luminance.dtype == np.uint8
+                              else cv2.CV_32F, ksize=1)
     std = cv2.meanStdDev(laplacian, mask=road_u8)[1][0, 0]
     return float((std * REFERENCE_MEAN / mean) ** 2)
 
@@ -340,7 +343,7 @@ def _laplacian_variance(luminance, road):
 def _median(values, mask):
     """Median of ``values`` [0, 255] under ``mask``, to 1/16 grey level (histogram)."""
     bins = 256 * MEDIAN_BINS_PER_LEVEL
-    histogram = cv2.calcHist([values.astype(np.float32)], [0], mask.astype(np.uint8),
+    histogram = cv2.calcHist([values.astype(np.float32, copy=False)], [0], mask.view(np.uint8),
                              [bins], [0, 256]).ravel()
     cumulative = np.cumsum(histogram)
     if cumulative[-1] == 0:
@@ -355,18 +358,22 @@ def _occluded_fraction(luminance, road, brightness, edge_gradient, edge_density)
     if median <= 0:
         # A black road has no surface to stand out from; the darkness check reports it.
         return 0.0
-    relative = cv2.GaussianBlur(luminance, (0, 0), OCCLUSION_BLUR_PX) / median
-    far = np.abs(relative - 1.0) > brightness
+    # Relative to the median: |blurred / median - 1| > brightness, and the Sobel
+    # gradients of blurred / median, without the image-sized division.
+    blurred = cv2.GaussianBlur(luminance, (0, 0), OCCLUSION_BLUR_PX)
+    far = cv2.absdiff(blurred, median) > brightness * median
     # Sobel's 3 x 3 kernel sums to 8 x the derivative; 1/8 gives units of 1/px.
-    gx = cv2.Sobel(relative, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
-    gy = cv2.Sobel(relative, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+    gx = cv2.Sobel(blurred, cv2.CV_32F, 1, 0, ksize=3, scale=0.125 / median)
+    gy = cv2.Sobel(blurred, cv2.CV_32F, 0, 1, ksize=3, scale=0.125 / median)
     strong = (cv2.magnitude(gx, gy) > edge_gradient).astype(np.float32)
     dense = cv2.boxFilter(strong, -1, (OCCLUSION_EDGE_WINDOW_PX,) * 2) > edge_density
-    blob = ((far | dense) & road).astype(np.uint8)
+    blob = ((far | dense) & road).view(np.uint8)
+    if not cv2.countNonZero(blob):
+        return 0.0
     kernel = np.ones((OCCLUSION_MORPHOLOGY_PX,) * 2, np.uint8)
     blob = cv2.morphologyEx(cv2.morphologyEx(blob, cv2.MORPH_CLOSE, kernel),
-                            cv2.MORPH_OPEN, kernel) & road.astype(np.uint8)
+                            cv2.MORPH_OPEN, kernel) & road.view(np.uint8)
     n_labels, _, stats, _ = cv2.connectedComponentsWithStats(blob, connectivity=8)
     if n_labels <= 1:
         return 0.0
-    return float(stats[1:, cv2.CC_STAT_AREA].max()) / float(road.sum())
+    return float(stats[1:, cv2.CC_STAT_AREA].max()) / float(cv2.countNonZero(road.view(np.uint8)))
