@@ -2,10 +2,12 @@
 
 import json
 import os
+import pathlib
 import subprocess
 import sys
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from corrugation.cli import main
@@ -637,3 +639,188 @@ def test_conditions_without_history(capsys, tmp_path):
     code, _, err = run(capsys, "conditions", "--site", "sapporo-tollgate", "--start",
                        "2016-01-19", "--end", "2016-01-19", "--home", str(tmp_path))
     assert code == 2 and "no history" in err and err.count("\n") == 1
+
+
+# --- corrugation calibrate-conditions ---------------------------------------------
+
+#: The warmest hour of each labelled day, cycling: ripples only on the -0.5 degC
+#: days, while the rule's band (-2 to 0 degC) also triggers the -1.5 degC ones.
+CALIBRATION_PEAKS_C = (-0.5, -1.5, -3.0)
+
+
+def calibration_weather():
+    """28 Dec 2015 - 12 Jan 2016 hourly (JST): 3 cm of fresh snow every night on
+    70 cm, settling 1 cm every 6 h; -6 degC except 11:00-14:00 at the day's peak
+    (-6 before 1 Jan)."""
+    lines = ["observed_at,air_temp_c,snow_depth_cm,snowfall_cm"]
+    for i, day in enumerate(pd.date_range("2015-12-28", "2016-01-12", freq="D")):
+        peak = CALIBRATION_PEAKS_C[(i - 4) % 3] if i >= 4 else -6.0
+        for hour in range(1, 25):
+            end = day + pd.Timedelta(hours=hour)
+            depth = 70 + min(hour, 3) - (max(hour - 3, 0) // 6)
+            temp = peak if 11 <= hour <= 14 else -6.0
+            lines.append(f"{end.isoformat()}+09:00,{temp},{depth},{1 if hour <= 3 else 0}")
+    return "\n".join(lines) + "\n"
+
+
+def calibration_labels():
+    """date,ripples for 1-12 Jan 2016: 1 on the -0.5 degC days."""
+    days = pd.date_range("2016-01-01", "2016-01-12", freq="D")
+    return "date,ripples\n" + "".join(
+        f"{d:%Y-%m-%d},{int(CALIBRATION_PEAKS_C[i % 3] == -0.5)}\n" for i, d in enumerate(days))
+
+
+@pytest.fixture
+def calibration_home(tmp_path, capsys):
+    """A data home with the calibration weather ingested and a labels CSV."""
+    home = str(tmp_path)
+    assert run(capsys, "sites", "add", "test-road", "--timezone", "Asia/Tokyo",
+               "--home", home)[0] == 0
+    weather = tmp_path / "w.csv"
+    weather.write_text(calibration_weather())
+    assert run(capsys, "ingest", "weather", str(weather), "--site", "test-road",
+               "--home", home)[0] == 0
+    labels = tmp_path / "labels.csv"
+    labels.write_text(calibration_labels())
+    return home, labels
+
+
+def test_calibrate_conditions_writes_a_proposal_and_leaves_the_config(capsys,
+                                                                     calibration_home):
+    """The rule's false alarms on -1.5 degC days show in the confusion matrix; the
+    tree proposes -1 degC for the band's lower end; the files are written under
+    the home; the site config is unchanged without --apply."""
+    home, labels = calibration_home
+    site_file = pathlib.Path(home) / "sites" / "test-road.toml"
+    before = site_file.read_text()
+    code, out, _ = run(capsys, "calibrate-conditions", "--site", "test-road", "--labels",
+                       str(labels), "--home", home, "--json")
+    assert code == 0
+    report = json.loads(out)
+    assert {"site", "period", "labels", "rule", "model", "files", "applied",
+            "site_path"} <= set(report)
+    assert report["period"] == {"start": "2016-01-01", "end": "2016-01-12"}
+    assert {k: report["rule"][k] for k in ("tp", "fp", "fn", "tn")} == {
+        "tp": 4, "fp": 4, "fn": 0, "tn": 4}
+    assert report["rule"]["precision"] == 0.5 and report["rule"]["recall"] == 1.0
+    proposal = report["model"]["proposal"]
+    assert proposal["air_temp_min_c"] == {
+        "current": -2.0, "proposed": -1.0, "changed": True, "feature": "max_air_temp_c",
+        "note": proposal["air_temp_min_c"]["note"]}
+    assert [k for k, e in proposal.items() if e["changed"]] == ["air_temp_min_c"]
+    assert report["model"]["cv"]["folds"] == 4
+    assert report["model"]["tree_beats_rule"] is True
+    folder = pathlib.Path(home) / "calibration" / "test-road-conditions"
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "days.csv", "evidence.json", "proposal.toml", "tree.txt"]
+    assert "air_temp_min_c = -1.0 # CHANGED, current -2.0" in (folder / "proposal.toml").read_text()
+    assert report["applied"] is False and site_file.read_text() == before
+    code, out, _ = run(capsys, "calibrate-conditions", "--site", "test-road", "--labels",
+                       str(labels), "--home", home)
+    assert code == 0 and "tp 4, fp 4, fn 0, tn 4" in out
+    assert "air_temp_min_c: -2.0 -> -1.0" in out and "--apply" in out
+    assert "caution" not in out
+    assert site_file.read_text() == before
+
+
+def test_calibrate_conditions_cautions_when_the_tree_does_not_beat_the_rule(
+        capsys, calibration_home, tmp_path):
+    """Labels the rule already gets right leave the tree nothing to win: the proposal
+    carries a caution."""
+    home, _ = calibration_home
+    days = pd.date_range("2016-01-01", "2016-01-12", freq="D")
+    labels = tmp_path / "rule-labels.csv"
+    # The rule triggers on the -0.5 and -1.5 degC days: label those as ripples,
+    # except one, so the tree's split cannot do better than the rule.
+    labels.write_text("date,ripples\n" + "".join(
+        f"{d:%Y-%m-%d},{int(CALIBRATION_PEAKS_C[i % 3] != -3.0 and i != 1)}\n"
+        for i, d in enumerate(days)))
+    code, out, _ = run(capsys, "calibrate-conditions", "--site", "test-road", "--labels",
+                       str(labels), "--home", home, "--json")
+    report = json.loads(out)
+    cv = report["model"]["cv"]
+    assert report["model"]["tree_beats_rule"] is (
+        cv["tree_balanced_accuracy"]["mean"] > cv["rule_balanced_accuracy"]["mean"])
+    assert report["model"]["tree_beats_rule"] is False
+    assert any(e["changed"] for e in report["model"]["proposal"].values())
+    code, out, _ = run(capsys, "calibrate-conditions", "--site", "test-road", "--labels",
+                       str(labels), "--home", home)
+    assert code == 0 and "caution" in out
+
+
+def test_calibrate_conditions_apply_changes_the_config(capsys, calibration_home, tmp_path):
+    """--apply writes the proposal into the site file (comments kept); the next
+    evaluation uses it; --out puts the evidence elsewhere."""
+    home, labels = calibration_home
+    out_dir = tmp_path / "evidence"
+    code, out, _ = run(capsys, "calibrate-conditions", "--site", "test-road", "--labels",
+                       str(labels), "--home", home, "--apply", "--out", str(out_dir))
+    assert code == 0 and "applied to" in out and (out_dir / "proposal.toml").is_file()
+    text = (pathlib.Path(home) / "sites" / "test-road.toml").read_text()
+    assert "air_temp_min_c = -1.0 # corrugation calibrate-conditions" in text
+    assert "# Zheng et al." in text
+    code, out, _ = run(capsys, "conditions", "--site", "test-road", "--start",
+                       "2016-01-01", "--end", "2016-01-03", "--json", "--home", home)
+    assert [d["triggered"] for d in json.loads(out)] == [True, False, False]
+
+
+@pytest.mark.parametrize("labels, message", [
+    ("date,ripples\n2016-01-01,maybe\n", "line 2: ripples 'maybe'"),
+    ("when,ripples\n2016-01-01,1\n", "no date column"),
+    ("date,ripples\n2016-01-01,1\n2016-01-02,0\n", "1 day(s) with ripples and 1 without"),
+    ("date,ripples\n2017-01-01,1\n", "no labelled day of site test-road from"),
+], ids=["bad value", "no date column", "too few labels", "outside the period"])
+def test_calibrate_conditions_bad_labels_exit_2(capsys, calibration_home, tmp_path,
+                                                labels, message):
+    """A bad or insufficient labels CSV: one line on stderr, exit 2, nothing written."""
+    home, _ = calibration_home
+    path = tmp_path / "bad.csv"
+    path.write_text(labels)
+    argv = ["calibrate-conditions", "--site", "test-road", "--labels", str(path),
+            "--home", home]
+    if "outside" in message or "from" in message:
+        argv += ["--start", "2016-01-01", "--end", "2016-01-12"]
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and message in err and err.count("\n") == 1 and out == ""
+    assert not (pathlib.Path(home) / "calibration").exists()
+
+
+def test_calibrate_conditions_without_camera_labels(capsys, calibration_home):
+    """No --labels and no analysed camera days: says how to get labels."""
+    home, _ = calibration_home
+    code, _, err = run(capsys, "calibrate-conditions", "--site", "test-road", "--home", home)
+    assert code == 2 and "no labelled day of site test-road" in err and "--labels" in err
+
+
+# --- corrugation outlook -----------------------------------------------------------
+
+def test_outlook_json_and_text(capsys, conditions_home, tmp_path):
+    """A forecast of the 20th issued on the 19th (4 cm of snow in the night, then
+    settling; 10:00-12:00 at -1 degC): --json has the conditions keys and source,
+    issued_at; the text labels it a forecast; no forecast: exit 2."""
+    path = tmp_path / "forecast.csv"
+    path.write_text("issued_at,kind,observed_at,air_temp_c,snow_depth_cm,snowfall_cm\n"
+                    + "".join(f"2016-01-19T23:00:00+09:00,forecast,2016-01-20T{h:02d}:00:00"
+                              f"+09:00,{-1 if h in (10, 11, 12) else -5},"
+                              f"{62 + min(h, 4) - (h > 4)},{int(h <= 4)}\n"
+                              for h in range(1, 24)))
+    assert run(capsys, "ingest", "weather", str(path), "--site", "test-road",
+               "--home", conditions_home)[0] == 0
+    code, out, _ = run(capsys, "outlook", "--site", "test-road", "--date", "2016-01-20",
+                       "--json", "--home", conditions_home)
+    assert code == 0
+    result = json.loads(out)
+    assert {"date", "snow", "temperature", "traffic", "triggered", "severity", "hours",
+            "explanation", "source", "issued_at"} <= set(result)
+    assert result["source"] == "forecast" and result["issued_at"] == "2016-01-19T14:00:00+00:00"
+    assert result["triggered"] is True and result["hours"] == 3
+    code, out, _ = run(capsys, "outlook", "--site", "test-road", "--date", "2016-01-20",
+                       "--home", conditions_home)
+    assert code == 0 and "outlook for 2016-01-20 (forecast issued" in out
+    assert "2016-01-20  forecast" in out and "conditions_outlook" in out
+    code, _, err = run(capsys, "outlook", "--site", "test-road", "--date", "2016-01-20",
+                       "--issued-before", "2016-01-19T12:00", "--home", conditions_home)
+    assert code == 2 and "no forecast of site test-road for 2016-01-20 issued" in err
+    code, _, err = run(capsys, "outlook", "--site", "test-road", "--date", "2016-01-20",
+                       "--issued-before", "soon", "--home", conditions_home)
+    assert code == 2 and "not an ISO 8601 instant" in err

@@ -13,7 +13,10 @@ gate): corrugation appeared only when three conditions held together,
 Every number comes from the site's ``thresholds`` (``sites.DEFAULT_THRESHOLDS``),
 so each one can be overridden per site. This module is pure: pandas frames in,
 one result per local date out; :func:`evaluate_site` reads the history, evaluates
-and stores (view ``daily_conditions``).
+and stores (view ``daily_conditions``), and :func:`outlook` does the same on a
+weather forecast (view ``conditions_outlook``, apart from the observations).
+``conditions_calibration`` scores the rule against labelled days and proposes
+thresholds.
 
 Definitions (the paper gives the conditions, not an algorithm; these are this
 project's choices and are documented in docs/SCHEMA.md as well):
@@ -197,7 +200,7 @@ def _window_sum(values, threshold):
     return status, known_sum
 
 
-def _lagged(series, lags):
+def lagged(series, lags):
     """2-D array whose column k is ``series`` shifted by ``lags[k]`` rows."""
     return np.column_stack([series.shift(lag).to_numpy(float) for lag in lags])
 
@@ -227,9 +230,9 @@ def fresh_snowfall(grid, window, threshold_cm, derive):
         The known fresh snow [cm].
     """
     if not derive:
-        return _window_sum(_lagged(grid["snowfall_cm"], range(window)), threshold_cm)
+        return _window_sum(lagged(grid["snowfall_cm"], range(window)), threshold_cm)
     # Columns oldest to newest; the running minimum skips missing depths.
-    depths = _lagged(grid["snow_depth_cm"], range(window - 1, -1, -1))
+    depths = lagged(grid["snow_depth_cm"], range(window - 1, -1, -1))
     lowest = np.fmin.accumulate(np.where(np.isnan(depths), np.inf, depths), axis=1)
     rises = np.where(np.isnan(depths) | np.isinf(lowest), np.nan, depths - lowest)
     with np.errstate(all="ignore"):
@@ -262,7 +265,7 @@ def hourly_grid(weather, timezone, dates):
         columns; hours without a row have NaN values.
     """
     observed = pd.to_datetime(weather["observed_at"], utc=True)
-    first = min([min(dates)] + list(_local_dates(observed, timezone)))
+    first = min([min(dates)] + list(local_dates(observed, timezone)))
     last = max(dates)
     start = pd.Timestamp(first).tz_localize(timezone) + HOUR
     end = (pd.Timestamp(last) + pd.Timedelta(days=1)).tz_localize(timezone)
@@ -271,17 +274,17 @@ def hourly_grid(weather, timezone, dates):
     values = weather.assign(observed_at=observed.dt.ceil("h"))
     values = values.drop_duplicates("observed_at").set_index("observed_at")
     grid = values.reindex(index)[list(ELEMENTS)].astype(float)
-    grid["local_date"] = _local_dates(pd.Series(index, index=index), timezone).to_numpy()
+    grid["local_date"] = local_dates(pd.Series(index, index=index), timezone).to_numpy()
     return grid
 
 
-def _local_dates(instants, timezone):
+def local_dates(instants, timezone):
     """Local date of the hour ending at each instant (JMA's day, 01:00-24:00)."""
     shifted = pd.Series(instants) - pd.Timedelta(microseconds=1)
     return shifted.dt.tz_convert(timezone).dt.date
 
 
-def _traffic_by_hour_end(traffic):
+def traffic_by_hour_end(traffic):
     """Vehicles per hour [vehicles/h], indexed by the end of the hour (UTC)."""
     if traffic is None or traffic.empty:
         return pd.Series(dtype=float, index=pd.DatetimeIndex([], tz="UTC"))
@@ -343,7 +346,7 @@ def evaluate_hourly(weather, traffic, thresholds, timezone, dates):
                                             derive)
     depth = grid["snow_depth_cm"]
     decline_h = int(thresholds["snow_decline_window_hours"])
-    before = _lagged(depth, range(1, decline_h + 1))
+    before = lagged(depth, range(1, decline_h + 1))
     with np.errstate(all="ignore"):
         peak_before = np.where(np.isnan(before).all(axis=1), np.nan,
                                np.nanmax(np.where(np.isnan(before), -np.inf, before), axis=1))
@@ -360,7 +363,7 @@ def evaluate_hourly(weather, traffic, thresholds, timezone, dates):
     temp = grid["air_temp_c"].to_numpy(float)
     low, high = thresholds["air_temp_min_c"], thresholds["air_temp_max_c"]
     temp_status = _status(~np.isnan(temp), (temp >= low) & (temp <= high))
-    vehicles = _traffic_by_hour_end(traffic).reindex(grid.index).to_numpy(float)
+    vehicles = traffic_by_hour_end(traffic).reindex(grid.index).to_numpy(float)
     traffic_status = _traffic_status(vehicles, thresholds)
     min_hours = int(thresholds["min_trigger_hours"])
     strong = thresholds["traffic_strong_vehicles_per_h"]
@@ -517,9 +520,9 @@ def evaluate_daily(daily, traffic, thresholds, timezone, dates):
     fresh_status, fresh_cm = fresh_snowfall(grid, window, thresholds["fresh_snowfall_cm"],
                                             derive)
     decline_days = max(1, math.ceil(thresholds["snow_decline_window_hours"] / HOURS_PER_DAY))
-    before = _lagged(grid["snow_depth_cm"], range(1, decline_days + 1))
-    vehicles_all = _traffic_by_hour_end(traffic)
-    traffic_dates = np.asarray(_local_dates(pd.Series(vehicles_all.index), timezone))
+    before = lagged(grid["snow_depth_cm"], range(1, decline_days + 1))
+    vehicles_all = traffic_by_hour_end(traffic)
+    traffic_dates = np.asarray(local_dates(pd.Series(vehicles_all.index), timezone))
     min_hours = int(thresholds["min_trigger_hours"])
     low, high = thresholds["air_temp_min_c"], thresholds["air_temp_max_c"]
     minimum = thresholds["snow_depth_min_cm"]
@@ -629,7 +632,7 @@ def evaluate(hourly, daily, traffic, thresholds, timezone, start, end):
     hourly_dates = set()
     if hourly is not None and len(hourly):
         have = hourly[hourly[list(ELEMENTS)].notna().any(axis=1)]
-        hourly_dates = set(_local_dates(pd.to_datetime(have["observed_at"], utc=True),
+        hourly_dates = set(local_dates(pd.to_datetime(have["observed_at"], utc=True),
                                         timezone))
     daily_dates = set()
     if daily is not None and len(daily):
@@ -653,7 +656,7 @@ RESULT_COLUMNS = ("site_id", "local_date", "mode", "snow", "snow_detail", "tempe
                   "thresholds")
 
 
-def _lookback_days(thresholds):
+def lookback_days(thresholds):
     """Days before the first date that the fresh-snowfall and decline windows need."""
     return (int(math.ceil(thresholds["fresh_snowfall_window_days"]))
             + int(math.ceil(thresholds["snow_decline_window_hours"] / HOURS_PER_DAY)) + 1)
@@ -723,7 +726,7 @@ def evaluate_site(db_path, site, start, end):
     thresholds = site.thresholds
     with store.reader(db_path) as con:
         hourly, daily, traffic = read_inputs(con, site.id, start, end,
-                                             _lookback_days(thresholds))
+                                             lookback_days(thresholds))
     in_period = (hourly["local_date"].between(pd.Timestamp(start), pd.Timestamp(end)).any()
                  if len(hourly) else False) or (
         pd.to_datetime(daily["local_date"]).between(pd.Timestamp(start),
@@ -738,9 +741,9 @@ def evaluate_site(db_path, site, start, end):
     return results
 
 
-def write_results(db_path, site_id, start, end, results, thresholds):
-    """Replace the site's stored results from ``start`` to ``end`` with ``results``."""
-    frame = pd.DataFrame({
+def _result_frame(site_id, results):
+    """Results as rows of a results table (lists joined for :func:`_select`)."""
+    return pd.DataFrame({
         "site_id": site_id,
         "local_date": [r["date"] for r in results],
         **{c: [r[c] for r in results] for c in (
@@ -750,19 +753,161 @@ def write_results(db_path, site_id, start, end, results, thresholds):
         "qualifying_hours": [store.FLAG_SEPARATOR.join(r["qualifying_hours"]) or None
                              for r in results],
         "caveats": [store.FLAG_SEPARATOR.join(r["caveats"]) or None for r in results],
-        "thresholds": json.dumps(thresholds, sort_keys=True),
     })
+
+
+def _select(columns):
+    """SELECT list turning the joined list columns back into SQL lists."""
     split = "CASE WHEN {0} IS NULL THEN []::VARCHAR[] ELSE string_split({0}, chr({1})) END"
     sep = ord(store.FLAG_SEPARATOR)
-    selected = ", ".join(
+    return ", ".join(
         f"{split.format(c, sep)}" + ("::TIMESTAMPTZ[]" if c == "qualifying_hours" else "")
-        if c in ("qualifying_hours", "caveats") else c for c in RESULT_COLUMNS)
+        if c in ("qualifying_hours", "caveats") else c for c in columns)
+
+
+def write_results(db_path, site_id, start, end, results, thresholds):
+    """Replace the site's stored results from ``start`` to ``end`` with ``results``."""
+    frame = _result_frame(site_id, results).assign(
+        thresholds=json.dumps(thresholds, sort_keys=True))
     with store.writer(db_path) as con, store.transaction(con):
         con.register("incoming_conditions", frame)
         try:
             con.execute("DELETE FROM conditions_results WHERE site_id = ? "
                         "AND local_date BETWEEN ? AND ?", [site_id, start, end])
             con.execute(f"INSERT INTO conditions_results ({', '.join(RESULT_COLUMNS)}) "
-                        f"SELECT {selected} FROM incoming_conditions")
+                        f"SELECT {_select(RESULT_COLUMNS)} FROM incoming_conditions")
         finally:
             con.unregister("incoming_conditions")
+
+
+def latest_issue(con, site_id, day, issued_before=None):
+    """Issue time of the newest forecast of the site covering a local date.
+
+    Parameters
+    ----------
+    con : duckdb.DuckDBPyConnection
+        A reader of the history.
+    site_id : str
+        The site.
+    day : datetime.date
+        The local date forecast.
+    issued_before : pandas.Timestamp, optional
+        Only issues at or before this instant count (tz-aware).
+
+    Returns
+    -------
+    pandas.Timestamp or None
+        UTC; None when no forecast covers the date.
+    """
+    sql = ("SELECT max(issued_at) FROM weather_forecast_hourly WHERE site_id = ? "
+           "AND local_date = ?")
+    params = [site_id, day]
+    if issued_before is not None:
+        sql += " AND issued_at <= ?"
+        params.append(pd.Timestamp(issued_before).tz_convert("UTC"))
+    issued = con.execute(sql, params).fetchone()[0]
+    return None if issued is None else pd.Timestamp(issued).tz_convert("UTC")
+
+
+def outlook(db_path, site, day, issued_before=None):
+    """The conditions outlook of a local date from the latest weather forecast.
+
+    The same hourly engine as the observations (:func:`evaluate_hourly`) runs on
+    one forecast issue: the newest issue with hours on ``day`` (at or before
+    ``issued_before`` if given). The forecast alone rarely reaches back far enough
+    for the fresh-snowfall window (``fresh_snowfall_window_days``) and the
+    declining-accumulation window (``snow_decline_window_hours``), so the hours
+    before the issue's first forecast hour come from the observations
+    (``weather_hourly``), as far as they were known at the issue time: observed
+    hours after ``issued_at`` are not used, so an outlook computed afterwards is
+    the one that could have been issued then. From the first forecast hour on,
+    only the forecast counts. There is no traffic forecast: traffic is unknown in
+    an outlook, which can therefore trigger on weather alone ("traffic unknown").
+    The result replaces the stored outlook of the same site, date and issue
+    (``conditions_outlook_results``, view ``conditions_outlook``).
+
+    Parameters
+    ----------
+    db_path : pathlib.Path
+        The history database.
+    site : sites.Site
+        The site (its ``thresholds`` and ``timezone`` are used).
+    day : datetime.date
+        The local date to forecast.
+    issued_before : pandas.Timestamp, optional
+        Use the newest issue at or before this instant (tz-aware).
+
+    Returns
+    -------
+    dict
+        As one result of :func:`evaluate`, plus ``source`` ("forecast"),
+        ``issued_at`` (pandas.Timestamp, UTC), ``forecast_hours`` and
+        ``observed_hours`` (hours of each kind in the evaluated input of the date
+        and its lookback) and the caveat saying what was forecast.
+
+    Raises
+    ------
+    ValueError
+        No forecast of the site covers the date.
+    store.StoreError
+        No history database.
+    """
+    thresholds = site.thresholds
+    with store.reader(db_path) as con:
+        issued = latest_issue(con, site.id, day, issued_before)
+        if issued is None:
+            before = ("" if issued_before is None else
+                      f" issued at or before {pd.Timestamp(issued_before).isoformat()}")
+            raise ValueError(f"no forecast of site {site.id} for {day.isoformat()}{before}"
+                             f" in {db_path}: ingest one first (corrugation ingest weather "
+                             f"FILE --site {site.id}, a canonical CSV with issued_at and "
+                             f"kind = forecast)")
+        forecast = con.execute(
+            "SELECT observed_at, air_temp_c, snow_depth_cm, snowfall_cm, qc_flags "
+            "FROM weather_forecast_hourly WHERE site_id = ? AND issued_at = ? "
+            "ORDER BY observed_at", [site.id, issued]).df()
+        forecast["observed_at"] = pd.to_datetime(forecast["observed_at"], utc=True)
+        first_hour = forecast["observed_at"].min()
+        lookback = pd.Timedelta(days=lookback_days(thresholds))
+        observed = con.execute(
+            "SELECT observed_at, air_temp_c, snow_depth_cm, snowfall_cm, qc_flags "
+            "FROM weather_hourly WHERE site_id = ? AND observed_at >= ? "
+            "AND observed_at < ? AND observed_at <= ? ORDER BY observed_at",
+            [site.id, first_hour - lookback, first_hour, issued]).df()
+    observed["observed_at"] = pd.to_datetime(observed["observed_at"], utc=True)
+    weather = pd.concat([observed, forecast], ignore_index=True) if len(observed) else forecast
+    [result] = evaluate_hourly(weather, None, thresholds, site.timezone, [day])
+    end = (pd.Timestamp(day) + pd.Timedelta(days=1)).tz_localize(site.timezone)
+    used = weather["observed_at"] <= end.tz_convert("UTC")
+    result["caveats"].insert(0, f"forecast issued {issued.isoformat()}; "
+                             f"{int(len(observed))} observed hours before its first hour "
+                             f"({first_hour.isoformat()})")
+    result["explanation"] = "Outlook (forecast): " + result["explanation"]
+    result.update(source="forecast", issued_at=issued,
+                  forecast_hours=int((used & (weather["observed_at"] >= first_hour)).sum()),
+                  observed_hours=int(len(observed)))
+    write_outlook(db_path, site.id, result, thresholds)
+    return result
+
+
+#: Columns of ``conditions_outlook_results``, in order.
+OUTLOOK_COLUMNS = (("site_id", "local_date", "issued_at") + RESULT_COLUMNS[2:]
+                   + ("forecast_hours", "observed_hours"))
+
+
+def write_outlook(db_path, site_id, result, thresholds):
+    """Replace the stored outlook of the site, date and issue with ``result``."""
+    frame = _result_frame(site_id, [result]).assign(
+        issued_at=result["issued_at"], thresholds=json.dumps(thresholds, sort_keys=True),
+        forecast_hours=result["forecast_hours"], observed_hours=result["observed_hours"])
+    with store.writer(db_path) as con, store.transaction(con):
+        con.register("incoming_outlook", frame)
+        try:
+            con.execute("DELETE FROM conditions_outlook_results WHERE site_id = ? AND "
+                        "local_date = ? AND issued_at = ?",
+                        [site_id, result["date"], result["issued_at"]])
+            con.execute(f"INSERT INTO conditions_outlook_results "
+                        f"({', '.join(OUTLOOK_COLUMNS)}) "
+                        f"SELECT {_select(OUTLOOK_COLUMNS)} FROM incoming_outlook")
+        finally:
+            con.unregister("incoming_outlook")

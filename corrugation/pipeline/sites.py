@@ -365,18 +365,7 @@ def write_calibration(home, site_id, camera_id, calibration):
         Unknown site, bad new camera id, or a site file whose cameras are not
         ``[[cameras]]`` tables.
     """
-    site = get_site(home, site_id)
-    path = pathlib.Path(site.path)
-    text = path.read_text(encoding="utf-8")
-    if path.resolve().parent == shipped_sites_dir().resolve():
-        target = pathlib.Path(home) / "sites" / f"{site.id}.toml"
-        if target.exists():  # a user file by that name with another id inside
-            raise ValueError(f"{target} exists but is not site {site.id}: rename it to"
-                             f" calibrate the shipped site {site.id}")
-        text = (f"# Copy of the shipped {path.name}, made by corrugation calibrate;\n"
-                "# this file takes precedence over it.\n" + text)
-        path = target
-    doc = tomlkit.parse(text)
+    path, doc = _user_site_document(home, site_id, "calibrate")
     if "cameras" not in doc:
         doc.append("cameras", tomlkit.aot())
     cameras = doc["cameras"]
@@ -391,6 +380,31 @@ def write_calibration(home, site_id, camera_id, calibration):
         entry["id"] = camera_id
         cameras.append(entry)
     entry["calibration"] = _calibration_table(calibration)
+    return _replace_site_file(path, doc)
+
+
+def _user_site_document(home, site_id, command):
+    """The site's file (a user copy for a shipped site) and its parsed document.
+
+    A shipped site's copy goes to ``home/sites/<id>.toml`` with a header saying so;
+    it is written by :func:`_replace_site_file`, never here.
+    """
+    site = get_site(home, site_id)
+    path = pathlib.Path(site.path)
+    text = path.read_text(encoding="utf-8")
+    if path.resolve().parent == shipped_sites_dir().resolve():
+        target = pathlib.Path(home) / "sites" / f"{site.id}.toml"
+        if target.exists():  # a user file by that name with another id inside
+            raise ValueError(f"{target} exists but is not site {site.id}: rename it to"
+                             f" change the shipped site {site.id}")
+        text = (f"# Copy of the shipped {path.name}, made by corrugation {command};\n"
+                "# this file takes precedence over it.\n" + text)
+        path = target
+    return path, tomlkit.parse(text)
+
+
+def _replace_site_file(path, doc):
+    """Write ``doc`` to ``path`` atomically, only if it loads as a site."""
     path.parent.mkdir(parents=True, exist_ok=True)
     staged = path.with_name(f".{path.name}.tmp")
     staged.write_text(tomlkit.dumps(doc), encoding="utf-8")
@@ -400,3 +414,48 @@ def write_calibration(home, site_id, camera_id, calibration):
     finally:
         staged.unlink(missing_ok=True)
     return load_site(path)
+
+
+def write_thresholds(home, site_id, thresholds, note):
+    """Set some of a site's ``[thresholds]``, keeping the file's comments.
+
+    As :func:`write_calibration`, a shipped site is copied to
+    ``home/sites/<id>.toml`` first and the copy is changed. Each value written gets
+    ``note`` and the value it replaces as its end-of-line comment; keys not given
+    keep their values and comments.
+
+    Parameters
+    ----------
+    home : pathlib.Path
+        The data home.
+    site_id : str
+        The site.
+    thresholds : dict
+        Keys of :data:`DEFAULT_THRESHOLDS` -> new values (in the key's unit).
+    note : str
+        Who wrote the values, e.g. "corrugation calibrate-conditions 2026-12-14".
+
+    Returns
+    -------
+    Site
+        The site as read back from its file.
+
+    Raises
+    ------
+    ValueError
+        Unknown site or threshold key.
+    """
+    unknown = sorted(set(thresholds) - set(DEFAULT_THRESHOLDS))
+    if unknown:
+        raise ValueError(f"unknown threshold {', '.join(unknown)} "
+                         f"(keys: {', '.join(DEFAULT_THRESHOLDS)})")
+    current = get_site(home, site_id).thresholds
+    path, doc = _user_site_document(home, site_id, "calibrate-conditions")
+    if "thresholds" not in doc:
+        doc.append("thresholds", tomlkit.table())
+    table = doc["thresholds"]
+    for key, value in thresholds.items():
+        item = tomlkit.item(value)
+        item.comment(f"{note}; was {_toml_value(current[key])}")
+        table[key] = item
+    return _replace_site_file(path, doc)

@@ -10,8 +10,11 @@ content hash); users' SQL goes to the stable views (``weather_hourly``,
 detector's results live in ``ripple_frame_results`` and ``ripple_day_results``,
 written by ``vision.timeline.analyze_camera_day`` (one day replaced per call). The
 conditions engine's verdicts live in ``conditions_results`` (view
-``daily_conditions``), written by ``conditions.evaluate_site``. docs/SCHEMA.md documents every table and
-view.
+``daily_conditions``), written by ``conditions.evaluate_site``. Weather forecasts
+live apart from the observations, in ``weather_forecast_hourly_obs`` (view
+``weather_forecast_hourly``), and the engine's verdicts on them in
+``conditions_outlook_results`` (view ``conditions_outlook``), written by
+``conditions.outlook``. docs/SCHEMA.md documents every table and view.
 """
 
 import contextlib
@@ -226,6 +229,54 @@ SELECT site_id, local_date, mode, snow, temperature, traffic, triggered, severit
        qualifying_hours, caveats, thresholds
 FROM conditions_results;
 """),
+    (4, "weather forecasts and the conditions outlook run on them", """
+CREATE TABLE weather_forecast_hourly_obs (
+    site_id VARCHAR NOT NULL,
+    source VARCHAR NOT NULL,
+    issued_at TIMESTAMPTZ NOT NULL,
+    observed_at TIMESTAMPTZ NOT NULL,
+    local_date DATE NOT NULL,
+    air_temp_c DOUBLE,
+    snow_depth_cm DOUBLE,
+    snowfall_cm DOUBLE,
+    qc_flags VARCHAR[] NOT NULL,
+    ingest_run_id VARCHAR NOT NULL
+);
+CREATE VIEW weather_forecast_hourly AS
+SELECT site_id, issued_at, observed_at, local_date, air_temp_c, snow_depth_cm,
+       snowfall_cm, source, qc_flags
+FROM (SELECT *, row_number() OVER (PARTITION BY site_id, issued_at, observed_at
+                                   ORDER BY len(qc_flags), source) AS pick
+      FROM weather_forecast_hourly_obs)
+WHERE pick = 1;
+CREATE TABLE conditions_outlook_results (
+    site_id VARCHAR NOT NULL,
+    local_date DATE NOT NULL,
+    issued_at TIMESTAMPTZ NOT NULL,
+    mode VARCHAR NOT NULL,
+    snow VARCHAR NOT NULL,
+    snow_detail VARCHAR NOT NULL,
+    temperature VARCHAR NOT NULL,
+    temperature_detail VARCHAR NOT NULL,
+    traffic VARCHAR NOT NULL,
+    traffic_detail VARCHAR NOT NULL,
+    triggered BOOLEAN NOT NULL,
+    severity VARCHAR NOT NULL,
+    hours INTEGER,
+    qualifying_hours TIMESTAMPTZ[] NOT NULL,
+    caveats VARCHAR[] NOT NULL,
+    explanation VARCHAR NOT NULL,
+    thresholds VARCHAR NOT NULL,
+    forecast_hours INTEGER NOT NULL,
+    observed_hours INTEGER NOT NULL
+);
+CREATE VIEW conditions_outlook AS
+SELECT site_id, local_date, issued_at, 'forecast' AS source, mode, snow, temperature,
+       traffic, triggered, severity, hours, explanation, snow_detail,
+       temperature_detail, traffic_detail, qualifying_hours, caveats, thresholds,
+       forecast_hours, observed_hours
+FROM conditions_outlook_results;
+"""),
 ]
 
 
@@ -241,6 +292,10 @@ TABLES = {
     "traffic_hourly": ("traffic_hourly_obs", ("site_id", "source", "hour_start"),
                        ("site_id", "source", "hour_start", "vehicles", "qc_flags",
                         "ingest_run_id")),
+    "weather_forecast_hourly": (
+        "weather_forecast_hourly_obs", ("site_id", "source", "issued_at", "observed_at"),
+        ("site_id", "source", "issued_at", "observed_at", "local_date", "air_temp_c",
+         "snow_depth_cm", "snowfall_cm", "qc_flags", "ingest_run_id")),
     "photos": ("photo_frames", ("site_id", "camera_id", "sha256"),
                ("site_id", "camera_id", "sha256", "captured_at", "path", "bytes",
                 "time_source", "status", "qc_flags", "ingest_run_id")),

@@ -392,3 +392,143 @@ def test_hokkaido_january_2020_goes_through_the_daily_path(shared_data, tmp_path
     assert kutchan[9]["triggered"] and kutchan[9]["severity"] == "watch"
     assert "depth 57 cm > 55 cm" in kutchan[9]["explanation"]
     assert "mean -1.8 °C" in kutchan[9]["explanation"]
+
+
+# The outlook: the same engine on forecast weather.
+
+ISSUED = pd.Timestamp("2016-01-18 18:00", tz=TZ)
+
+
+def forecast_csv(path, frame, issued):
+    """Write hours of ``frame`` as a canonical forecast CSV issued at ``issued``."""
+    out = canonical_csv(path, frame)
+    table = pd.read_csv(out)
+    table.insert(0, "kind", "forecast")
+    table.insert(0, "issued_at", issued.isoformat())
+    table.to_csv(path, index=False)
+    return path
+
+
+@pytest.fixture
+def forecast_site(tmp_path):
+    """A site with observations up to the issue and two forecasts of the 19th: the
+    18:00 issue meets the conditions (13:00-14:00 at -1 degC), the 06:00 one does not."""
+    site = sites.add_site(tmp_path, "test-road", TZ)
+    db = tmp_path / "history.duckdb"
+    frame = weather({13: -1.0, 14: -1.0})
+    ends = frame["observed_at"]
+    known = sites.list_sites(tmp_path)
+    paths = [canonical_csv(tmp_path / "obs.csv", frame[ends <= ISSUED]),
+             forecast_csv(tmp_path / "f18.csv", frame[ends > ISSUED], ISSUED),
+             forecast_csv(tmp_path / "f06.csv", weather()[ends > ISSUED - pd.Timedelta("12h")],
+                          ISSUED - pd.Timedelta("12h"))]
+    for path in paths:
+        report = load.ingest_path(db, "weather", path, site, known, format_name="canonical")
+        assert not report.error and not report.rejected
+    return db, site
+
+
+def test_outlook_on_a_forecast_meeting_the_conditions_triggers(forecast_site):
+    """The newest issue triggers the 19th, marked forecast, with its issue time;
+    the look-back came from the observations; stored in conditions_outlook only."""
+    db, site = forecast_site
+    result = conditions.outlook(db, site, DAY)
+    assert result["source"] == "forecast" and result["issued_at"] == ISSUED
+    assert result["triggered"] and result["hours"] == 2 and result["snow"] == "pass"
+    assert result["explanation"].startswith("Outlook (forecast): 2016-01-19")
+    assert result["observed_hours"] == 66 and result["forecast_hours"] == 30
+    assert "forecast issued 2016-01-18T09:00:00+00:00" in result["caveats"][0]
+    with store.reader(db) as con:
+        rows = con.execute("SELECT local_date, issued_at, source, triggered "
+                           "FROM conditions_outlook").fetchall()
+        assert con.execute("SELECT count(*) FROM daily_conditions").fetchone()[0] == 0
+        observed = con.execute("SELECT max(observed_at) FROM weather_hourly").fetchone()[0]
+    assert len(rows) == 1 and rows[0][2] == "forecast" and rows[0][3] is True
+    assert pd.Timestamp(observed) == ISSUED
+    conditions.outlook(db, site, DAY)
+    with store.reader(db) as con:
+        assert con.execute("SELECT count(*) FROM conditions_outlook").fetchone()[0] == 1
+
+
+def test_outlook_uses_the_issue_asked_for(forecast_site):
+    """issued_before picks the older issue (-5 degC all day: temperature fails)."""
+    db, site = forecast_site
+    result = conditions.outlook(db, site, DAY, issued_before=ISSUED - pd.Timedelta("1h"))
+    assert result["issued_at"] == ISSUED - pd.Timedelta("12h")
+    assert not result["triggered"] and result["temperature"] == "fail"
+
+
+def test_outlook_ignores_observations_after_the_issue(forecast_site, tmp_path):
+    """Observed hours of the 19th (all -5 degC) do not change the outlook issued before."""
+    db, site = forecast_site
+    frame = weather()
+    path = canonical_csv(tmp_path / "later.csv", frame[frame["observed_at"] > ISSUED])
+    load.ingest_path(db, "weather", path, site, sites.list_sites(tmp_path),
+                     format_name="canonical")
+    result = conditions.outlook(db, site, DAY)
+    assert result["triggered"] and result["observed_hours"] == 66
+    assert not conditions.evaluate_site(db, site, DAY, DAY)[0]["triggered"]
+
+
+def test_outlook_without_a_forecast_says_how_to_get_one(forecast_site):
+    """No forecast of the date: one-line error naming the ingest."""
+    db, site = forecast_site
+    with pytest.raises(ValueError, match="no forecast of site test-road for 2016-01-25"):
+        conditions.outlook(db, site, datetime.date(2016, 1, 25))
+
+
+# Real traffic: the UCI I-94 hourly counts (Minneapolis-St Paul) through ingest.
+
+I94 = "traffic/Metro_Interstate_Traffic_Volume.csv"
+I94_TZ = "America/Chicago"
+I94_DAY = datetime.date(2017, 1, 18)
+
+
+def retimed(frame, day, timezone):
+    """``frame`` (hourly weather about DAY in Tokyo) moved to the same local clock
+    hours about ``day`` in ``timezone``."""
+    local = frame["observed_at"].dt.tz_convert(TZ).dt.tz_localize(None)
+    moved = (local + pd.Timedelta(days=(day - DAY).days)).dt.tz_localize(timezone)
+    return frame.assign(observed_at=moved.dt.tz_convert("UTC"))
+
+
+@pytest.fixture(scope="module")
+def i94(shared_data, tmp_path_factory):
+    """The I-94 counts ingested into a site in Minneapolis's zone, and the raw
+    counts of 18 Jan 2017 by local hour start."""
+    tmp_path = tmp_path_factory.mktemp("i94")
+    site = sites.add_site(tmp_path, "i94", I94_TZ)
+    db = tmp_path / "history.duckdb"
+    report = load.ingest_path(db, "traffic", shared_data / I94, site,
+                              sites.list_sites(tmp_path))
+    assert not report.error and report.kind == "traffic_hourly"
+    raw = pd.read_csv(shared_data / I94, usecols=["date_time", "traffic_volume"])
+    raw["date_time"] = pd.to_datetime(raw["date_time"])
+    day = raw[raw["date_time"].dt.date == I94_DAY].drop_duplicates("date_time")
+    with store.reader(db) as con:
+        _, _, counts = conditions.read_inputs(con, site.id, I94_DAY, I94_DAY, 0)
+    return site, counts, day.set_index("date_time")["traffic_volume"]
+
+
+@pytest.mark.parametrize("band_hours, levels, triggered, severity", [
+    # Night hours 02:00-04:00 local carry 394 and 456 vehicles/h.
+    ((3, 4), (70, 140), True, "warning"),   # the paper's levels: a freeway is busy
+    ((3, 4), (500, 1000), False, "none"),   # both hours below a 500/h onset
+    ((4, 5), (500, 1000), False, "none"),   # 456 then 950: one hour only
+    ((5, 6), (500, 1000), True, "warning"),  # 950 and 2,763 (> 1,000: strong)
+    ((5, 6), (500, 3000), True, "watch"),   # neither above a 3,000/h strong level
+], ids=["paper levels", "night below onset", "one hour at onset", "strong",
+        "onset only"])
+def test_traffic_rule_reads_real_i94_counts(i94, band_hours, levels, triggered, severity):
+    """The onset and strong levels test the real count of the hour ending at each
+    weather hour (local clock of the site), read from the ingested UCI file."""
+    site, counts, raw = i94
+    frame = retimed(weather({h: -1.0 for h in band_hours}), I94_DAY, I94_TZ)
+    thresholds = THRESHOLDS | {"traffic_onset_vehicles_per_h": levels[0],
+                               "traffic_strong_vehicles_per_h": levels[1]}
+    [result] = conditions.evaluate(frame, None, counts, thresholds, I94_TZ, I94_DAY, I94_DAY)
+    assert result["triggered"] is triggered and result["severity"] == severity
+    assert result["traffic"] == "pass"  # the day's busy hours pass either way
+    assert f"peak {raw.max():.0f} vehicles/h" in result["traffic_detail"]
+    assert f"{int((raw >= levels[0]).sum())} h at >= {levels[0]}" in result["traffic_detail"]
+    assert conditions.CAVEAT_TRAFFIC not in " ".join(result["caveats"])

@@ -1,6 +1,7 @@
 """Tests of corrugation.pipeline.sites."""
 
 import dataclasses
+import pathlib
 
 import pytest
 
@@ -173,3 +174,34 @@ def test_write_calibration_refuses_bad_ids(tmp_path, site_id, camera_id, message
     with pytest.raises(ValueError, match=message):
         sites.write_calibration(tmp_path, site_id, camera_id, CALIBRATION)
     assert not (tmp_path / "sites").exists()
+
+
+def test_write_thresholds_keeps_comments_and_notes_the_old_value(tmp_path):
+    """Only the keys given change; each gets the note and its old value; the
+    file's other comments and values stay."""
+    site = sites.add_site(tmp_path, "plain", "UTC")
+    before = pathlib.Path(site.path).read_text(encoding="utf-8")
+    site = sites.write_thresholds(tmp_path, "plain", {"air_temp_min_c": -1.2},
+                                  "calibrated 2026-12-14")
+    assert site.thresholds == sites.DEFAULT_THRESHOLDS | {"air_temp_min_c": -1.2}
+    text = pathlib.Path(site.path).read_text(encoding="utf-8")
+    assert "air_temp_min_c = -1.2 # calibrated 2026-12-14; was -2.0" in text
+    for line in before.splitlines():
+        if not line.startswith("air_temp_min_c"):
+            assert line in text
+
+
+def test_write_thresholds_copies_a_shipped_site_and_refuses_unknown_keys(tmp_path):
+    """A shipped site is copied first (the shipped file stays); unknown keys are
+    refused before anything is written."""
+    with pytest.raises(ValueError, match="unknown threshold snow_cm"):
+        sites.write_thresholds(tmp_path, "sapporo-tollgate", {"snow_cm": 1.0}, "x")
+    assert not (tmp_path / "sites").exists()
+    shipped = sites.shipped_sites_dir() / "sapporo-tollgate.toml"
+    before = shipped.read_bytes()
+    site = sites.write_thresholds(tmp_path, "sapporo-tollgate",
+                                  {"snow_depth_min_cm": 60.0}, "x")
+    assert shipped.read_bytes() == before
+    assert site.path == str(tmp_path / "sites" / "sapporo-tollgate.toml")
+    assert site.thresholds["snow_depth_min_cm"] == 60.0
+    assert "made by corrugation calibrate-conditions" in pathlib.Path(site.path).read_text()

@@ -18,6 +18,20 @@ of ``air_temp_mean_c``, ``air_temp_min_c``, ``air_temp_max_c``, ``snow_depth_cm`
 - ``station`` is optional (the source's station name, used to route multi-station
   files to sites).
 
+Forecasts use the hourly layout with two more columns::
+
+    issued_at,kind,observed_at,air_temp_c,snow_depth_cm,snowfall_cm
+    2016-01-18T18:00:00+09:00,forecast,2016-01-19T01:00:00+09:00,-1.5,62,0
+
+- ``kind`` is ``observed`` (the default for an empty cell or a file without the
+  column) or ``forecast``; ``issued_at`` is when the forecast was issued (ISO 8601,
+  read like ``observed_at``) and is required on forecast rows. ``observed_at`` is
+  then the end of the forecast hour (its valid time).
+- A file with any forecast row is a forecast file (kind ``weather_forecast_hourly``):
+  it goes to the forecast table, never to the observations, and observed rows in it
+  are rejected (ingest observations in a file of their own). Daily forecasts are not
+  read.
+
 For a CSV in another layout, a site config maps canonical names to its columns and
 gives units that differ from the canonical ones::
 
@@ -37,6 +51,8 @@ import pandas as pd
 from corrugation.pipeline.ingest.records import COLUMNS, FormatError, ReadResult, Rejection
 
 HOURLY_ELEMENTS = ("air_temp_c", "snow_depth_cm", "snowfall_cm")
+#: Values of the ``kind`` column.
+FORECAST_KINDS = ("observed", "forecast")
 DAILY_ELEMENTS = ("air_temp_mean_c", "air_temp_min_c", "air_temp_max_c",
                   "snow_depth_cm", "snowfall_cm")
 
@@ -92,14 +108,15 @@ def read_canonical_weather(path, *, timezone, columns=None, units=None):
     Returns
     -------
     ReadResult
-        Kind "weather_hourly" or "weather_daily".
+        Kind "weather_hourly", "weather_daily" or, for a file of forecasts,
+        "weather_forecast_hourly".
     """
     columns = dict(columns or {})
     units = dict(units or {})
     header_line, header = _header(path)
     header = [h.strip() for h in header]
     names = {canonical: columns.get(canonical, canonical)
-             for canonical in ("observed_at", "local_date", "station")
+             for canonical in ("observed_at", "local_date", "station", "issued_at", "kind")
              + HOURLY_ELEMENTS + DAILY_ELEMENTS}
     if names["observed_at"] in header:
         kind, time_name, elements = "weather_hourly", "observed_at", HOURLY_ELEMENTS
@@ -148,7 +165,22 @@ def read_canonical_weather(path, *, timezone, columns=None, units=None):
     out = {"station": raw[names["station"]].str.strip() if names["station"] in raw
            else pd.Series([""] * len(raw))}
     out[time_name] = times
+    if names["kind"] in raw:
+        forecast, issued, refused = _forecast_rows(raw, names, kind, timezone, lines, bad,
+                                                   rejected)
+        bad |= refused
+        if forecast.any():
+            kind = "weather_forecast_hourly"
+            out["issued_at"] = issued
+            for i in np.flatnonzero(~forecast & ~bad):
+                rejected.append(Rejection(int(lines[i]), "observed row in a file of "
+                                          "forecasts: ingest observations in a file of "
+                                          "their own"))
+            bad |= ~forecast
     notes = []
+    if names["issued_at"] in raw and kind == "weather_hourly":
+        notes.append(f"{names['issued_at']} ignored: no row has {names['kind']} "
+                     f"'forecast', so the rows are observations")
     for element in elements:
         if element not in present:
             out[element] = np.full(len(raw), np.nan)
@@ -175,6 +207,42 @@ def read_canonical_weather(path, *, timezone, columns=None, units=None):
     frame = frame[~bad][COLUMNS[kind]].reset_index(drop=True)
     rejected.sort(key=lambda r: r.line)
     return ReadResult(kind, frame, rejected, notes, "canonical")
+
+
+def _forecast_rows(raw, names, kind, timezone, lines, bad, rejected):
+    """Which rows are forecasts, their issue times, and the rows refused.
+
+    Rows already ``bad`` are not looked at; a refusal is appended to ``rejected``.
+
+    Returns
+    -------
+    forecast : numpy.ndarray of bool
+        ``kind`` is "forecast".
+    issued : pandas.Series
+        ``issued_at`` in UTC (NaT where absent or unreadable).
+    refused : numpy.ndarray of bool
+        Unknown kinds, and forecast rows without a readable issue time.
+    """
+    kinds = raw[names["kind"]].str.strip().str.lower().replace("", "observed")
+    unknown = (~kinds.isin(FORECAST_KINDS)).to_numpy() & ~bad
+    rejected += [Rejection(int(lines[i]), f"{names['kind']}: {raw[names['kind']].iloc[i]!r}"
+                           f" is not one of {', '.join(FORECAST_KINDS)}")
+                 for i in np.flatnonzero(unknown)]
+    forecast = (kinds == "forecast").to_numpy()
+    if forecast.any() and kind != "weather_hourly":
+        raise FormatError(f"forecast rows need {names['observed_at']!r} (hourly "
+                          f"forecasts only; daily forecasts are not read)")
+    stamps = (raw[names["issued_at"]].str.strip() if names["issued_at"] in raw
+              else pd.Series([""] * len(raw), index=raw.index))
+    issued, dst = _to_utc(stamps, timezone)
+    unissued = forecast & ~bad & issued.isna().to_numpy()
+    for i in np.flatnonzero(unissued):
+        reason = ("no issued_at (forecast rows need the issue time)" if not stamps.iloc[i]
+                  else f"unreadable issued_at {stamps.iloc[i]!r}"
+                  + (" (ambiguous or nonexistent local time: write it with an offset)"
+                     if dst[i] else ""))
+        rejected.append(Rejection(int(lines[i]), reason))
+    return forecast, issued, unknown | unissued
 
 
 def _to_utc(stamps, timezone):

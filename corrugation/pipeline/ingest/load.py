@@ -20,12 +20,15 @@ from corrugation.pipeline.ingest.records import FormatError
 KEYS = {
     "weather_hourly": (["station", "observed_at"], ["air_temp_c", "snow_depth_cm",
                                                     "snowfall_cm"]),
+    "weather_forecast_hourly": (["station", "issued_at", "observed_at"],
+                                ["air_temp_c", "snow_depth_cm", "snowfall_cm"]),
     "weather_daily": (["station", "local_date"], ["air_temp_mean_c", "air_temp_min_c",
                                                   "air_temp_max_c", "snow_depth_cm",
                                                   "snowfall_cm"]),
     "traffic_hourly": (["station", "hour_start"], ["vehicles"]),
 }
-TIME_COLUMN = {"weather_hourly": "observed_at", "weather_daily": "local_date",
+TIME_COLUMN = {"weather_hourly": "observed_at", "weather_forecast_hourly": "observed_at",
+               "weather_daily": "local_date",
                "traffic_hourly": "hour_start", "photos": "captured_at"}
 
 
@@ -112,12 +115,20 @@ def _route(frame, site, sites, rejections, notes):
 
 
 def _quality_control(kind, frame, now):
+    """QC of canonical rows. Forecasts get the duplicate, unit and range checks only:
+    their hours are in the future by design, and the step, persistence and order
+    checks follow one series in time, which the overlapping issues of a forecast
+    file are not."""
     notes = []
     rejections = []
     if kind in KEYS:
         key, values = KEYS[kind]
         frame, rejections = qc.deduplicate(frame, key, values)
     time_column = TIME_COLUMN[kind]
+    if kind == "weather_forecast_hourly":
+        units, notes = qc.check_temperature_units(frame)
+        return (qc.apply_flags(frame, units, qc.check_range(frame, qc.RANGES["weather_hourly"])),
+                rejections, notes)
     found = [qc.check_future(frame, time_column, now)]
     if kind in ("weather_hourly", "weather_daily"):
         units, notes = qc.check_temperature_units(frame)
@@ -161,7 +172,7 @@ def _store_columns(frame, kind, provider, site, sites, camera_id, identifier):
     station = frame["station"].fillna("")
     names = {s: provider + (f":{s}" if s else "") for s in station.unique()}
     frame["source"] = station.map(names)
-    if kind == "weather_hourly":
+    if kind in ("weather_hourly", "weather_forecast_hourly"):
         dates = pd.Series(pd.NaT, index=frame.index, dtype="datetime64[ns]")
         for site_id, rows in frame.groupby("site_id").groups.items():
             zone = (sites.get(site_id) or site).timezone

@@ -13,6 +13,10 @@ with NaN for missing, never 0 for missing):
     of observation), air_temp_c, snow_depth_cm, snowfall_cm (snow that fell in the
     hour ending at observed_at), qc_flags (list of str), line (int, 1-based line of the
     source file).
+``weather_forecast_hourly``
+    station, issued_at (datetime64[ns, UTC]: when the forecast was issued), then as
+    ``weather_hourly`` with observed_at the end of the forecast hour (its valid
+    time). Forecasts never go into the observation tables.
 ``weather_daily``
     station, local_date (datetime64[ns], midnight of the local date), air_temp_mean_c,
     air_temp_min_c, air_temp_max_c, snow_depth_cm (deepest of the day),
@@ -38,6 +42,8 @@ import pandas as pd
 COLUMNS = {
     "weather_hourly": ["station", "observed_at", "air_temp_c", "snow_depth_cm",
                        "snowfall_cm", "qc_flags", "line"],
+    "weather_forecast_hourly": ["station", "issued_at", "observed_at", "air_temp_c",
+                                "snow_depth_cm", "snowfall_cm", "qc_flags", "line"],
     "weather_daily": ["station", "local_date", "air_temp_mean_c", "air_temp_min_c",
                       "air_temp_max_c", "snow_depth_cm", "snowfall_cm", "qc_flags",
                       "line"],

@@ -77,3 +77,50 @@ def test_not_canonical_is_a_format_error(tmp_path):
     """A CSV without the time column is refused as a whole."""
     with pytest.raises(FormatError, match="observed_at"):
         read_canonical_weather(write(tmp_path, "a,b\n1,2\n"), timezone="UTC")
+
+
+FORECAST_CSV = ("issued_at,kind,observed_at,air_temp_c,snow_depth_cm\n"
+                "2016-01-18T18:00:00+09:00,forecast,2016-01-19T01:00:00+09:00,-1.5,62\n"
+                "2016-01-18T18:00,forecast,2016-01-19T02:00:00+09:00,-1.0,62\n")
+
+
+def test_forecast_rows_carry_their_issue_time(tmp_path):
+    """kind = forecast makes a forecast file; issued_at is read like observed_at."""
+    result = read_canonical_weather(write(tmp_path, FORECAST_CSV), timezone="Asia/Tokyo")
+    assert result.kind == "weather_forecast_hourly" and not result.rejected
+    assert result.frame["issued_at"].tolist() == [pd.Timestamp("2016-01-18T09:00Z")] * 2
+    assert result.frame["observed_at"].tolist() == list(pd.to_datetime(
+        ["2016-01-18T16:00Z", "2016-01-18T17:00Z"]))
+
+
+@pytest.mark.parametrize("row, reason", [
+    (",forecast,2016-01-19T03:00:00+09:00,-1,62", "no issued_at"),
+    ("yesterday,forecast,2016-01-19T03:00:00+09:00,-1,62", "unreadable issued_at"),
+    ("2016-01-18T18:00:00+09:00,guess,2016-01-19T03:00:00+09:00,-1,62",
+     "'guess' is not one of observed, forecast"),
+    ("2016-01-18T18:00:00+09:00,observed,2016-01-19T03:00:00+09:00,-1,62",
+     "observed row in a file of forecasts"),
+], ids=["no issue time", "bad issue time", "unknown kind", "observed among forecasts"])
+def test_bad_forecast_rows_are_rejected(tmp_path, row, reason):
+    """A forecast row without an issue time, an unknown kind, or an observation in
+    a forecast file is rejected with its line; the good rows still load."""
+    result = read_canonical_weather(write(tmp_path, FORECAST_CSV + row + "\n"),
+                                    timezone="Asia/Tokyo")
+    assert result.kind == "weather_forecast_hourly" and len(result.frame) == 2
+    assert [r.line for r in result.rejected] == [4] and reason in result.rejected[0].reason
+
+
+def test_kind_observed_stays_an_observation(tmp_path):
+    """A kind column saying observed (or empty) keeps the file an observation file."""
+    path = write(tmp_path, "kind,observed_at,air_temp_c\nobserved,2016-01-19T01:00Z,-1\n"
+                 ",2016-01-19T02:00Z,-2\n")
+    result = read_canonical_weather(path, timezone="UTC")
+    assert result.kind == "weather_hourly" and len(result.frame) == 2
+
+
+def test_daily_forecasts_are_a_format_error(tmp_path):
+    """Forecast rows need hourly valid times."""
+    path = write(tmp_path, "issued_at,kind,local_date,air_temp_mean_c\n"
+                 "2016-01-18T18:00Z,forecast,2016-01-19,-1\n")
+    with pytest.raises(FormatError, match="hourly forecasts only"):
+        read_canonical_weather(path, timezone="UTC")

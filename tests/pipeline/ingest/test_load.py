@@ -268,3 +268,29 @@ def test_site_column_mapping_is_detected(env, tmp_path):
         temps = [r[0] for r in con.execute("SELECT air_temp_c FROM weather_hourly "
                                            "ORDER BY observed_at").fetchall()]
     assert temps == pytest.approx([0.0, -1.0])
+
+
+FORECAST_CSV = ("issued_at,kind,observed_at,air_temp_c,snow_depth_cm,snowfall_cm\n"
+                + "".join(f"2016-01-18T{issue}:00:00+09:00,forecast,"
+                          f"2016-01-19T{h:02d}:00:00+09:00,{t},62,0\n"
+                          for issue, t in (("06", -3.0), ("18", -1.0)) for h in (1, 2, 3)))
+
+
+def test_forecasts_go_to_their_own_table_never_to_observations(env, tmp_path):
+    """Forecast rows (two issues of the same hours) land in weather_forecast_hourly,
+    keyed by issue; weather_hourly and weather_daily stay empty; a repeat changes
+    nothing; hours after the present are not flagged future."""
+    path = tmp_path / "forecast.csv"
+    path.write_text(FORECAST_CSV)
+    report = ingest(env, path, now=pd.Timestamp("2016-01-18T10:00Z"))
+    assert report.kind == "weather_forecast_hourly" and report.accepted == 6
+    assert report.flagged == 0
+    before = contents(env[1])
+    assert ingest(env, path).repeated and contents(env[1]) == before
+    with store.reader(env[1]) as con:
+        assert con.execute("SELECT count(*) FROM weather_hourly").fetchone()[0] == 0
+        assert con.execute("SELECT count(*) FROM weather_daily").fetchone()[0] == 0
+        rows = con.execute("SELECT issued_at, local_date, air_temp_c FROM "
+                           "weather_forecast_hourly ORDER BY issued_at, observed_at").fetchall()
+    assert len(rows) == 6 and {str(r[1]) for r in rows} == {"2016-01-19"}
+    assert [r[2] for r in rows] == [-3.0] * 3 + [-1.0] * 3
