@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test bench bench-simulator bench-ingest bench-detector clean
+.PHONY: demo test bench bench-simulator bench-ingest bench-detector bench-road clean
 
 $(BIN)/corrugation: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,7 +17,7 @@ demo: $(BIN)/corrugation
 test: $(BIN)/corrugation
 	$(BIN)/python -m pytest -q
 
-bench: bench-simulator bench-ingest bench-detector
+bench: bench-simulator bench-ingest bench-detector bench-road
 
 bench-simulator: $(BIN)/corrugation
 	$(BIN)/python benchmarks/bench_simulator.py
@@ -27,6 +27,9 @@ bench-ingest: $(BIN)/corrugation
 
 bench-detector: $(BIN)/corrugation
 	$(BIN)/python benchmarks/bench_detector.py
+
+bench-road: $(BIN)/corrugation
+	$(BIN)/python benchmarks/bench_road.py
 
 clean:
 	rm -rf $(VENV) reports/*.png

@@ -157,6 +157,188 @@ def cmd_simulate(args):
     return 0
 
 
+# --- Road mode: risk, vehicle-study, fit-site (issue 6) ---------------------------
+
+#: Keys every ``risk --json`` object has (the issue's contract; more follow).
+RISK_JSON_KEYS = ("site", "date", "triggered", "risk_level", "predicted_height_m",
+                  "predicted_wavelength_m", "height_band_m", "passages_to_hazard", "advice")
+
+
+def _frequency_range(text):
+    """argparse type: ``LOW:HIGH`` natural frequencies [Hz], 0 < LOW < HIGH."""
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"expected LOW:HIGH in Hz, e.g. 1:5.6, not {text!r}")
+    try:
+        low, high = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LOW:HIGH numbers in Hz, not {text!r}")
+    if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
+        raise argparse.ArgumentTypeError(f"need 0 < LOW < HIGH, not {text!r}")
+    return low, high
+
+
+def _mm(value):
+    return "-" if value is None else f"{value * 1e3:.1f} mm"
+
+
+def cmd_risk(args):
+    from corrugation.pipeline import risk
+    from corrugation.pipeline import sites as site_configs
+    home, db = _paths(args)
+    site = site_configs.get_site(home, args.site)
+    result = risk.assess_day(db, site, args.date, progress=None if args.json else
+                             _progress("risk"))
+    if args.json:
+        _json(result)
+        return 0
+    low, high = result["height_band_m"]
+    print(f"{result['site']} {result['date']}: risk {result['risk_level']}"
+          f" (triggered: {'yes' if result['triggered'] else 'no'})")
+    if result["triggered"]:
+        wavelength = result["predicted_wavelength_m"]
+        rows = [("predicted height", f"{_mm(result['predicted_height_m'])}"
+                 f" (10-90 %: {_mm(low)} to {_mm(high)})"),
+                ("predicted wavelength", "-" if wavelength is None else f"{wavelength:.2f} m"),
+                ("passages to hazard", f"{result['passages_to_hazard'] or 'not reached'}"
+                 f" (hazard {_mm(result['hazard_height_m'])})"),
+                ("vehicles", f"{result['vehicles']:.0f} in {result['qualifying_hours']} h"
+                 f" ({result['passages']} simulated, x{result['passage_scale']:.2f})"),
+                ("cameras", result["camera_evidence"])]
+        width = max(len(name) for name, _ in rows)
+        for name, value in rows:
+            print(f"  {name:<{width}}  {value}")
+        print("Advice, ranked by simulated effect on the ripple height")
+        for item in result["advice"]:
+            effect = ("not simulated" if item["effect"] is None
+                      else f"{item['effect']:+.0%}")
+            print(f"  {item['rank']}. {item['action']}: {effect} ({item['detail']})")
+    print(result["explanation"])
+    print(f"stored in the view risk_daily of {db}")
+    return 0
+
+
+def cmd_vehicle_study(args):
+    from corrugation.model import road, suspension
+    if args.points < 2:
+        raise UserError(f"--points must be >= 2, not {args.points}")
+    if args.passages < 1:
+        raise UserError(f"--passages must be >= 1, not {args.passages}")
+    if not args.speed_kmh > 0:
+        raise UserError(f"--speed-kmh must be > 0, not {args.speed_kmh:g}")
+    study = suspension.vehicle_study(args.frequency_range, speed_kmh=args.speed_kmh,
+                                     points=args.points, passages=args.passages,
+                                     mass_kg=args.mass_kg, damping_ratio=args.damping_ratio)
+    if args.json:
+        _json(study)
+        return 0
+    print(f"Road vehicle study: {args.mass_kg:g} kg quarter car, damping ratio "
+          f"{args.damping_ratio:g}, {study['speed_kmh']:g} km/h, {args.passages} passages"
+          f" over a {road.RoadParameters().length_m:g} m stretch")
+    print(f"  {'f [Hz]':>7} {'waves':>6} {'wavelength':>11} {'height':>9} "
+          f"{'acceleration':>14}")
+    for p in study["points"]:
+        wl = "-" if not math.isfinite(p["wavelength_m"]) else f"{p['wavelength_m']:.2f} m"
+        print(f"  {p['frequency_hz']:>7.2f} {p['wave_number']:>6} {wl:>11} "
+              f"{p['predicted_height_m'] * 1e3:>6.1f} mm "
+              f"{p['vertical_acceleration_m_s2']:>8.1f} m/s^2")
+    fit = study["fit"]
+    if fit:
+        print(f"eq. 8 fit: n = {fit['alpha']:.3f} f^{fit['beta']:.3f} (r2 {fit['r2']:.3f})")
+    low, high = study["recommended_frequency_hz"]
+    print(f"suspension band with the least ripple acceleration: {low:.2f}-{high:.2f} Hz")
+    return 0
+
+
+def cmd_fit_site(args):
+    import datetime
+    from corrugation.pipeline import sites as site_configs
+    from corrugation.pipeline import snow_fit
+    home, db = _paths(args)
+    site = site_configs.get_site(home, args.site)
+    fit = snow_fit.fit_site(db, site, progress=None if args.json else _progress("fit-site",
+                                                                                  "points"))
+    written = None
+    if not args.dry_run:
+        dates = [o["date"] for o in fit["observations"]]
+        note = (f"corrugation fit-site {datetime.date.today().isoformat()}, "
+                f"{len(dates)} day(s) {dates[0]}..{dates[-1]}")
+        written = site_configs.write_snow(home, site.id, fit["snow"], note).path
+    if args.json:
+        _json({"site": site.id, "observations": [
+            {k: v for k, v in o.items() if k != "vehicles"} for o in fit["observations"]],
+            "best": fit["best"], "snow": fit["snow"], "previous": fit["previous"],
+            "written": written})
+        return 0
+    print(f"Snow fit of {site.id} on {len(fit['observations'])} observed ripple day(s)")
+    for obs, pred in zip(fit["observations"], fit["best"]["predictions"]):
+        seen = ("-" if obs["wavelength_m"] is None else f"{obs['wavelength_m']:.2f} m")
+        model = ("-" if pred["wavelength_m"] is None else f"{pred['wavelength_m']:.2f} m")
+        print(f"  {obs['date']}: wavelength seen {seen}, model {model}; passages to "
+              f"onset seen {obs['passages_to_onset'] or '-'}, model "
+              f"{pred['passages_to_visible']:.0f}")
+    for key, value in fit["snow"].items():
+        print(f"  {key}: {fit['previous'][key]:.4g} -> {value:.4g}")
+    print(f"  squared log error {fit['best']['error']:.3f}")
+    print(f"wrote [snow] of {written}" if written else "not written (--dry-run)")
+    return 0
+
+
+def _register_road_commands(sub):
+    """The road-mode subcommands: risk, vehicle-study, fit-site."""
+    from corrugation.model import suspension
+    rsk = sub.add_parser(
+        "risk", help="a triggered day's simulated ripples, risk level and advice",
+        description="Simulate the day's qualifying hours with its traffic on the site's "
+        "road (an ensemble over the snow parameters), predict ripple height and "
+        "wavelength, the passages to the hazard height, a risk level combined with the "
+        "cameras' evidence, and ranked advice. Stored in the view risk_daily "
+        "(re-running a day replaces its row). Needs corrugation conditions for the date.")
+    rsk.add_argument("--site", required=True, help="site id (see corrugation sites)")
+    rsk.add_argument("--date", required=True, type=_date, metavar="YYYY-MM-DD",
+                     help="the site's local date")
+    rsk.add_argument("--json", action="store_true", help="print one JSON object")
+    _home_arguments(rsk)
+    rsk.set_defaults(handler=cmd_risk)
+
+    veh = sub.add_parser(
+        "vehicle-study", help="Fig. 14 for a road vehicle: ripples against suspension",
+        description="Sweep a road vehicle's natural frequency (eq. 7), count the "
+        "ripples it leaves on the default snow, fit eq. 8 (n = alpha f^beta) and give "
+        "the suspension band with the lowest ripples.")
+    veh.add_argument("--frequency-range", type=_frequency_range, metavar="LOW:HIGH",
+                     default=suspension.DEFAULT_FREQUENCY_RANGE_HZ,
+                     help="natural frequencies [Hz] (default 1:5.6, the paper's Fig. 14)")
+    veh.add_argument("--speed-kmh", type=_finite, metavar="V",
+                     default=suspension.DEFAULT_SPEED_KMH,
+                     help=f"vehicle speed [km/h] (default {suspension.DEFAULT_SPEED_KMH:g},"
+                     " the default fleet's car at a gate)")
+    veh.add_argument("--points", type=int, default=suspension.DEFAULT_POINTS,
+                     help=f"frequencies swept (default {suspension.DEFAULT_POINTS})")
+    veh.add_argument("--passages", type=int, default=suspension.DEFAULT_PASSAGES,
+                     help=f"passages per frequency (default {suspension.DEFAULT_PASSAGES})")
+    veh.add_argument("--mass-kg", type=_finite, default=300.0,
+                     help="quarter-car sprung mass [kg] (default 300, a car)")
+    veh.add_argument("--damping-ratio", type=_finite, default=0.3,
+                     help="suspension damping ratio [-] (default 0.3)")
+    veh.add_argument("--json", action="store_true", help="print one JSON object")
+    veh.set_defaults(handler=cmd_vehicle_study)
+
+    fit = sub.add_parser(
+        "fit-site", help="calibrate a site's snow parameters to its observed ripples",
+        description="Fit the contact and deformation coefficients of the site's snow "
+        "(eqs. 3 and 4) to the ripple wavelength and the passages to onset observed by "
+        "its cameras (view ripple_days, with traffic); writes them to the site's [snow] "
+        "table (a shipped site is copied to HOME/sites first). Exit 2 without "
+        "observations.")
+    fit.add_argument("--site", required=True, help="site id (see corrugation sites)")
+    fit.add_argument("--dry-run", action="store_true",
+                     help="report the fit without writing the site config")
+    fit.add_argument("--json", action="store_true", help="print one JSON object")
+    _home_arguments(fit)
+    fit.set_defaults(handler=cmd_fit_site)
+
+
 def _print_reproduction(rep, written):
     print(f"Paper Fig. 14 study: {len(rep.points)} points x {rep.seeds} seeds")
     print(f"  {'rpm':>4} {'f [Hz]':>6} {'n':>5} {'paper':>6} {'error':>7} "
@@ -864,6 +1046,7 @@ def build_parser():
     sim.add_argument("--seed", type=int, default=0, help="seed of the initial noise")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.set_defaults(handler=cmd_simulate)
+    _register_road_commands(sub)
 
     rep = sub.add_parser("reproduce", help="rerun the paper's Fig. 12-14 study",
                          description="Rerun the paper's numerical study and compare "

@@ -824,3 +824,122 @@ def test_outlook_json_and_text(capsys, conditions_home, tmp_path):
     code, _, err = run(capsys, "outlook", "--site", "test-road", "--date", "2016-01-20",
                        "--issued-before", "soon", "--home", conditions_home)
     assert code == 2 and "not an ISO 8601 instant" in err
+
+
+# --- corrugation risk, vehicle-study, fit-site --------------------------------------
+
+#: A [risk] table that keeps the CLI's ensembles small.
+SMALL_RISK = ("\n[risk]\nensemble_members = 8\nadvice_members = 3\n"
+              "max_simulated_passages = 60\nroad_length_m = 20.0\n")
+
+
+@pytest.fixture
+def risk_home(conditions_home, capsys):
+    """The conditions home with small ensembles and the 18th-19th evaluated."""
+    site_file = pathlib.Path(conditions_home) / "sites" / "test-road.toml"
+    site_file.write_text(site_file.read_text() + SMALL_RISK)
+    assert run(capsys, "conditions", "--site", "test-road", "--start", "2016-01-18",
+               "--end", "2016-01-19", "--home", conditions_home)[0] == 0
+    return conditions_home
+
+
+def test_risk_json_contract(capsys, risk_home):
+    """risk --json: the issue's keys; a triggered day is simulated, stored once."""
+    code, out, _ = run(capsys, "risk", "--site", "test-road", "--date", "2016-01-19",
+                       "--json", "--home", risk_home)
+    assert code == 0
+    result = json.loads(out)
+    assert {"site", "date", "triggered", "risk_level", "predicted_height_m",
+            "predicted_wavelength_m", "height_band_m", "passages_to_hazard",
+            "advice"} <= set(result)
+    assert result["site"] == "test-road" and result["date"] == "2016-01-19"
+    assert result["triggered"] is True and result["ensemble_members"] == 8
+    assert len(result["height_band_m"]) == 2 and result["advice"][-1]["effect"] is None
+    code, out, _ = run(capsys, "query", "SELECT risk_level, passages FROM risk_daily",
+                       "--format", "json", "--home", risk_home)
+    rows = json.loads(out)
+    assert code == 0 and rows == [{"risk_level": result["risk_level"], "passages": 60}]
+
+
+def test_risk_text_and_untriggered_day(capsys, risk_home):
+    """Text output names the risk and the advice; an untriggered day is risk none."""
+    code, out, _ = run(capsys, "risk", "--site", "test-road", "--date", "2016-01-19",
+                       "--home", risk_home)
+    assert code == 0 and "Advice, ranked" in out and "risk_daily" in out
+    code, out, _ = run(capsys, "risk", "--site", "test-road", "--date", "2016-01-18",
+                       "--json", "--home", risk_home)
+    result = json.loads(out)
+    assert code == 0 and result["triggered"] is False and result["risk_level"] == "none"
+    assert result["height_band_m"] == [None, None] and result["advice"] == []
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--date", "2016-02-01"], "no conditions for site test-road on 2016-02-01"),
+    (["--date", "19-01-2016"], "not a YYYY-MM-DD date"),
+])
+def test_risk_errors(capsys, risk_home, argv, message):
+    """No conditions for the date, or a bad date: one line, exit 2."""
+    code, _, err = run(capsys, "risk", "--site", "test-road", *argv, "--home", risk_home)
+    assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_vehicle_study_json_contract(capsys):
+    """vehicle-study --json: points with the issue's keys, eq. 8 fit and a band."""
+    code, out, _ = run(capsys, "vehicle-study", "--frequency-range", "1:4", "--points", "3",
+                       "--passages", "200", "--speed-kmh", "25", "--json")
+    assert code == 0
+    study = json.loads(out)
+    assert len(study["points"]) == 3 and study["speed_kmh"] == 25.0
+    for point in study["points"]:
+        assert {"frequency_hz", "wave_number", "wavelength_m",
+                "predicted_height_m"} <= set(point)
+    assert [p["frequency_hz"] for p in study["points"]] == [1.0, 2.5, 4.0]
+    assert {"alpha", "beta"} <= set(study["fit"]) and study["fit"]["beta"] > 0
+    low, high = study["recommended_frequency_hz"]
+    assert 1.0 <= low <= high <= 4.0
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--frequency-range", "5:1"], "need 0 < LOW < HIGH"),
+    (["--frequency-range", "1-5"], "expected LOW:HIGH"),
+    (["--frequency-range", "a:b"], "expected LOW:HIGH numbers"),
+    (["--speed-kmh", "0"], "--speed-kmh must be > 0"),
+    (["--points", "1"], "--points must be >= 2"),
+])
+def test_vehicle_study_errors(capsys, argv, message):
+    """Bad ranges and values: one line on stderr, exit 2."""
+    code, _, err = run(capsys, "vehicle-study", *argv)
+    assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_fit_site_without_observations_exits_2(capsys, risk_home):
+    """No observed ripple days: a clear one-line message, exit 2, nothing written."""
+    code, _, err = run(capsys, "fit-site", "--site", "test-road", "--home", risk_home)
+    assert code == 2 and "no observed ripple days" in err and err.count("\n") == 1
+    assert "[snow]" not in (pathlib.Path(risk_home) / "sites" / "test-road.toml").read_text()
+
+
+def test_fit_site_writes_the_snow_table(capsys, risk_home):
+    """With an observed onset the fit is reported and written to [snow]."""
+    from corrugation.pipeline import store
+    db = pathlib.Path(risk_home) / "history.duckdb"
+    row = {"site_id": "test-road", "camera_id": "cam", "local_date": "2016-01-19",
+           "timezone": "Asia/Tokyo", "frames": 10, "frames_ok": 10, "frames_present": 5,
+           "onset_at": pd.Timestamp("2016-01-19 06:00", tz="UTC"),
+           "present_from_start": False, "max_score": 0.9, "wavelength_m": 2.0,
+           "calibrated": True, "evidence_paths": [], "smooth_window_min": 30.0,
+           "presence_threshold": 0.5, "sustain_frames": 3, "growth_fraction": 0.9,
+           "model_version": "test", "analysed_at": pd.Timestamp("2016-01-20", tz="UTC")}
+    with store.writer(db) as con:
+        con.execute(f"INSERT INTO ripple_day_results ({', '.join(row)}) VALUES "
+                    f"({', '.join('?' for _ in row)})", list(row.values()))
+    code, out, _ = run(capsys, "fit-site", "--site", "test-road", "--json",
+                       "--home", risk_home)
+    assert code == 0
+    fit = json.loads(out)
+    assert [o["date"] for o in fit["observations"]] == ["2016-01-19"]
+    assert fit["observations"][0]["wavelength_m"] == 2.0
+    assert set(fit["snow"]) == {"force_coefficient_n_per_m",
+                                "deformation_coefficient_n_per_m"}
+    text = (pathlib.Path(risk_home) / "sites" / "test-road.toml").read_text()
+    assert "[snow]" in text and "corrugation fit-site" in text

@@ -16,6 +16,8 @@ fused and compiled with numba (cached on disk, released from the GIL so that swe
 can run on several threads). Tests hold the two equal.
 """
 
+import math
+
 import numba
 import numpy as np
 
@@ -225,3 +227,201 @@ def simulate_track_fast(initial_surface_m, params):
     """
     z = np.array(initial_surface_m, dtype=np.float64)
     return _TRACK_KERNELS[params.deposit](z, *_kernel_arguments(params))
+
+
+# --- Road mode -------------------------------------------------------------------
+#
+# A road passage is one traversal of the periodic road profile by one vehicle: the
+# same step as the lab track (one cell of travel per step, eqs. 2-5, deposit ahead),
+# with each passage's own mass, spring, damping, time step (cell length / speed) and
+# height limit. A passage either continues the previous one's oscillator state
+# (the same vehicle going round again: the rotating track) or starts a fresh
+# vehicle at rest at x = 0, started exactly as the lab kernel starts its run.
+# After each passage the rms height of the road is recorded; the whole surface is
+# recorded after the passages flagged in ``record``.
+
+
+def rms_height_m(z):
+    """Root-mean-square height of a profile about its mean [m] (one plain loop).
+
+    Parameters
+    ----------
+    z : sequence of float
+        Heights [m].
+
+    Returns
+    -------
+    float
+        rms [m].
+    """
+    cells = len(z)
+    mean = 0.0
+    for i in range(cells):
+        mean += z[i]
+    mean /= cells
+    total = 0.0
+    for i in range(cells):
+        total += (z[i] - mean) ** 2
+    return math.sqrt(total / cells)
+
+
+def simulate_road_reference(initial_surface_m, passages, force_coefficient_n_per_m,
+                            deformation_coefficient_n_per_m, deformation_offset_m=0.0,
+                            static_penetration_m=0.0, record=None):
+    """Run the road model passage by passage in plain Python (slow, for checking).
+
+    Parameters
+    ----------
+    initial_surface_m : numpy.ndarray
+        Heights of the periodic road [m], one per cell.
+    passages : numpy.ndarray
+        Structured passages, see :data:`corrugation.model.road.PASSAGE_DTYPE`:
+        mass [kg], spring [N/m], damping [N s/m], dt [s], height limit [m] and
+        whether the passage continues the previous vehicle's motion.
+    force_coefficient_n_per_m : float
+        Contact-force coefficient Â_S of eq. (3) [N/m].
+    deformation_coefficient_n_per_m : float
+        Deformation coefficient A_S of eq. (4) [N/m].
+    deformation_offset_m : float, optional
+        Constant b of eq. (4) [m].
+    static_penetration_m : float, optional
+        Penetration into level snow at rest [m].
+    record : numpy.ndarray of bool, optional
+        Passages after which the surface is recorded (default: the last).
+
+    Returns
+    -------
+    history : numpy.ndarray
+        Surface after each recorded passage, shape (recorded, cells) [m].
+    rms : numpy.ndarray
+        rms height after each passage [m].
+    impacts : numpy.ndarray
+        Impacts (contact onsets after free flight) in each passage.
+    """
+    record = _record_flags(record, len(passages))
+    z = [float(v) for v in initial_surface_m]
+    cells = len(z)
+    history, rms, impacts = [], [], []
+    x = x_prev = 0.0
+    in_contact = False
+    for p in passages:
+        mass, spring, damping, dt, limit = (float(p["mass_kg"]), float(p["spring_n_per_m"]),
+                                            float(p["damping_n_s_per_m"]), float(p["dt_s"]),
+                                            float(p["height_limit_m"]))
+        coefficients = oscillator.central_difference_coefficients(mass, spring, damping, dt)
+        if not p["continues"]:
+            x = 0.0
+            in_contact = False
+            force = oscillator.contact_force_n(z[0], x, force_coefficient_n_per_m,
+                                               static_penetration_m)
+            x_prev = oscillator.starting_previous_position_m(
+                x, 0.0, force, mass, spring, damping, dt)
+        passage_impacts = 0
+        for cell in range(cells):
+            force = oscillator.contact_force_n(z[cell], x, force_coefficient_n_per_m,
+                                               static_penetration_m)
+            if force > 0.0 and not in_contact:
+                passage_impacts += 1
+            in_contact = force > 0.0
+            if force > 0.0:
+                depth = surface.deformation_m(force, deformation_coefficient_n_per_m,
+                                              deformation_offset_m)
+                surface.press(z, cell, depth, limit, "ahead")
+            x, x_prev = oscillator.central_difference_step(x, x_prev, force,
+                                                           coefficients), x
+        rms.append(rms_height_m(z))
+        impacts.append(passage_impacts)
+        if record[len(rms) - 1]:
+            history.append(list(z))
+    return (np.array(history, dtype=float).reshape(-1, cells), np.array(rms, dtype=float),
+            np.array(impacts, dtype=np.int64))
+
+
+def _record_flags(record, count):
+    if record is None:
+        record = np.zeros(count, dtype=np.bool_)
+        if count:
+            record[-1] = True
+    record = np.asarray(record, dtype=np.bool_)
+    if record.shape != (count,):
+        raise ValueError(f"record must have one flag per passage ({count}), "
+                         f"not shape {record.shape}")
+    return record
+
+
+_rms_height = _jit(rms_height_m)
+
+
+@_jit
+def _road_kernel(z, mass, spring, damping, dt, limit, continues, record, force_coef,
+                 deform_coef, deform_offset, static_pen):
+    cells = z.size
+    passages = mass.size
+    history = np.empty((np.count_nonzero(record), cells))
+    rms = np.empty(passages)
+    impacts = np.zeros(passages, dtype=np.int64)
+    compliance = 1.0 / deform_coef
+    x = 0.0
+    x_prev = 0.0
+    in_contact = False
+    recorded = 0
+    for p in range(passages):
+        keep, back, gain = _coefficients(mass[p], spring[p], damping[p], dt[p])
+        lim = limit[p]
+        if not continues[p]:
+            x = 0.0
+            in_contact = False
+            penetration = z[0] - x + static_pen
+            force = force_coef * penetration if penetration > 0.0 else 0.0
+            x_prev = _starting_previous_position(x, 0.0, force, mass[p], spring[p],
+                                                 damping[p], dt[p])
+        passage_impacts = 0
+        # The step of _track_loop with deposit "ahead", term for term, so that a
+        # road of the track's circumference reproduces the lab kernel bit for bit.
+        for cell in range(cells):
+            penetration = z[cell] - x
+            if static_pen:
+                penetration += static_pen
+            if penetration > 0.0:
+                if not in_contact:
+                    passage_impacts += 1
+                in_contact = True
+                force = force_coef * penetration
+                depth = force * compliance
+                if deform_offset:
+                    depth += deform_offset
+                floor = z[cell] + lim
+                if depth > floor:
+                    depth = floor
+                if depth > 0.0:
+                    z[cell] -= depth
+                    _spill_ahead(z, cell + 1, depth, lim)
+                x_next = keep * x + back * x_prev + gain * force
+            else:
+                in_contact = False
+                x_next = keep * x + back * x_prev
+            x_prev = x
+            x = x_next
+        rms[p] = _rms_height(z)
+        impacts[p] = passage_impacts
+        if record[p]:
+            history[recorded] = z
+            recorded += 1
+    return history, rms, impacts
+
+
+def simulate_road_fast(initial_surface_m, passages, force_coefficient_n_per_m,
+                       deformation_coefficient_n_per_m, deformation_offset_m=0.0,
+                       static_penetration_m=0.0, record=None):
+    """Run the road model with the compiled kernel.
+
+    Parameters and returns as :func:`simulate_road_reference`.
+    """
+    record = _record_flags(record, len(passages))
+    z = np.array(initial_surface_m, dtype=np.float64)
+    return _road_kernel(
+        z, *(np.ascontiguousarray(passages[name], dtype=np.float64) for name in (
+            "mass_kg", "spring_n_per_m", "damping_n_s_per_m", "dt_s", "height_limit_m")),
+        np.ascontiguousarray(passages["continues"], dtype=np.bool_), record,
+        float(force_coefficient_n_per_m), float(deformation_coefficient_n_per_m),
+        float(deformation_offset_m), float(static_penetration_m))

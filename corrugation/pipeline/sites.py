@@ -14,6 +14,20 @@ name = source column) and ``[units.weather]`` (canonical name = source unit), wh
 let the canonical weather reader take the site's own CSV layout (see
 ``ingest.canonical_weather``).
 
+The road-scale simulation (``pipeline.risk``, docs/MODEL.md "Road mode") reads three
+optional tables, each defaulting to documented values:
+
+* ``[fleet.<class>]``: the fleet mix, one table per vehicle class, e.g.
+  ``[fleet.car] share = 0.85, frequency_hz = {mean = 1.2, sd = 0.15},
+  speed_kmh = {mean = 20.0, sd = 5.0}, mass_kg = 300.0, damping_ratio = 0.3``
+  (default ``model.fleet.DEFAULT_FLEET``: cars, vans, buses);
+* ``[snow]``: fields of ``model.road.SnowParameters`` (``force_coefficient_n_per_m``,
+  ``deformation_coefficient_n_per_m``, ``froude_length_m``, ``height_limit_factor``...;
+  defaults from the lab by similarity; ``corrugation fit-site`` writes them), and
+  ``[snow.uncertainty]``: field = [low, high] factors of the ensemble
+  (default ``model.ensemble.DEFAULT_UNCERTAINTY``);
+* ``[risk]``: :data:`DEFAULT_RISK` (hazard height, ensemble size, passage cap...).
+
 A camera's calibration (``corrugation calibrate`` writes it; see
 ``vision.calibration.CameraCalibration``) has five keys, all required; here the
 camera of the default synthetic scene (``vision.scenes``)::
@@ -64,8 +78,33 @@ DEFAULT_THRESHOLDS = {
     "snow_decline_window_hours": 24,
 }
 
+#: Keys of a ``[fleet.<class>]`` table: distributions ({mean, sd}) and numbers.
+FLEET_DISTRIBUTION_KEYS = ("frequency_hz", "speed_kmh")
+FLEET_NUMBER_KEYS = ("share", "mass_kg", "damping_ratio")
+
 #: Keys of DEFAULT_THRESHOLDS that are this project's choices rather than the paper's.
 PROJECT_THRESHOLD_KEYS = ("min_trigger_hours", "snow_decline_window_hours")
+
+#: Settings of the risk assessment (``pipeline.risk``), overridable in ``[risk]``.
+DEFAULT_RISK = {
+    # Ripple height (crest to trough) counted as a hazard [m]: about a centimetre of
+    # washboard is where drivers feel it and braking suffers (this project's choice).
+    "hazard_height_m": 0.01,
+    # Ensemble members of a day's prediction, and of each advice variant.
+    "ensemble_members": 200,
+    "advice_members": 40,
+    # Passages simulated per member at most; more are represented by scaling
+    # (model.fleet.DEFAULT_MAX_PASSAGES).
+    "max_simulated_passages": 1500,
+    # The periodic stretch simulated [m] and its cells [m].
+    "road_length_m": 50.0,
+    "cell_length_m": 0.05,
+    # Advice variants: fleet-wide suspension frequency factors [-], speed limits
+    # [km/h], and the share of traffic a regulation removes [-].
+    "frequency_factors": [0.7, 0.85, 1.15, 1.3],
+    "speed_limits_kmh": [10.0, 15.0],
+    "traffic_reduction": 0.5,
+}
 
 SITE_ID_PATTERN = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")
 #: Ids of cameras that ``write_calibration`` adds to a site (they name files too).
@@ -90,6 +129,13 @@ class Site:
     path: str = ""
     #: Camera id -> :class:`CameraCalibration`, for the calibrated cameras only.
     calibrations: dict = dataclasses.field(default_factory=dict)
+    #: ``[fleet.<class>]`` tables as written (empty: the default fleet).
+    fleet: dict = dataclasses.field(default_factory=dict)
+    #: ``[snow]`` values as written (empty: the similarity defaults); its
+    #: ``uncertainty`` table, if any, under that key.
+    snow: dict = dataclasses.field(default_factory=dict)
+    #: :data:`DEFAULT_RISK` updated by the file's ``[risk]``.
+    risk: dict = dataclasses.field(default_factory=dict)
 
     @property
     def zone(self):
@@ -137,11 +183,53 @@ def load_site(path):
         raise ValueError(f"{path}: {exc}")
     thresholds = dict(DEFAULT_THRESHOLDS) | data.get("thresholds", {})
     cameras, calibrations = _cameras(path, data.get("cameras", []))
+    fleet, snow, risk = _road_tables(path, data)
     return Site(
         id=data["id"], name=data.get("name", data["id"]), timezone=data["timezone"],
         station_names=tuple(data.get("station", {}).get("names", ())),
         cameras=cameras, thresholds=thresholds, columns=data.get("columns", {}),
-        units=data.get("units", {}), path=str(path), calibrations=calibrations)
+        units=data.get("units", {}), path=str(path), calibrations=calibrations,
+        fleet=fleet, snow=snow, risk=risk)
+
+
+def _is_number(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _road_tables(path, data):
+    """The ``[fleet.*]``, ``[snow]`` and ``[risk]`` tables, checked for shape.
+
+    The values are checked in full where they are used (``model.fleet``,
+    ``model.road``); here only what a TOML file can get wrong in form.
+    """
+    fleet = data.get("fleet", {})
+    if not isinstance(fleet, dict) or not all(isinstance(v, dict) for v in fleet.values()):
+        raise ValueError(f"{path}: fleet must be [fleet.<class>] tables")
+    for name, spec in fleet.items():
+        for key in FLEET_DISTRIBUTION_KEYS:
+            value = spec.get(key)
+            if not (isinstance(value, dict) and _is_number(value.get("mean"))):
+                raise ValueError(f"{path}: fleet.{name}.{key} must be {{mean = ..., sd = ...}}")
+        for key in FLEET_NUMBER_KEYS:
+            if not _is_number(spec.get(key)):
+                raise ValueError(f"{path}: fleet.{name}.{key} must be a number")
+    snow = data.get("snow", {})
+    if not isinstance(snow, dict):
+        raise ValueError(f"{path}: snow must be a [snow] table")
+    for key, value in snow.items():
+        if key == "uncertainty":
+            if not isinstance(value, dict) or not all(
+                    isinstance(v, list) and len(v) == 2 and all(map(_is_number, v))
+                    for v in value.values()):
+                raise ValueError(f"{path}: snow.uncertainty must map fields to [low, high]")
+        elif not _is_number(value):
+            raise ValueError(f"{path}: snow.{key} must be a number")
+    risk_table = data.get("risk", {})
+    unknown = sorted(set(risk_table) - set(DEFAULT_RISK))
+    if unknown:
+        raise ValueError(f"{path}: unknown risk key {', '.join(unknown)} "
+                         f"(keys: {', '.join(DEFAULT_RISK)})")
+    return fleet, snow, dict(DEFAULT_RISK) | risk_table
 
 
 def _cameras(path, entries):
@@ -457,5 +545,40 @@ def write_thresholds(home, site_id, thresholds, note):
     for key, value in thresholds.items():
         item = tomlkit.item(value)
         item.comment(f"{note}; was {_toml_value(current[key])}")
+        table[key] = item
+    return _replace_site_file(path, doc)
+
+
+def write_snow(home, site_id, values, note):
+    """Set some of a site's ``[snow]`` values, keeping the file's comments.
+
+    As :func:`write_thresholds`: a shipped site is copied to ``home/sites`` first;
+    each value gets ``note`` (and the value it replaces, if any) as its comment.
+
+    Parameters
+    ----------
+    home : pathlib.Path
+        The data home.
+    site_id : str
+        The site.
+    values : dict
+        Fields of ``model.road.SnowParameters`` -> numbers (in the field's unit).
+    note : str
+        Who wrote them, e.g. "corrugation fit-site 2016-01-19..2016-01-20".
+
+    Returns
+    -------
+    Site
+        As read back from its file.
+    """
+    current = get_site(home, site_id).snow
+    path, doc = _user_site_document(home, site_id, "fit-site")
+    if "snow" not in doc:
+        doc.append("snow", tomlkit.table())
+    table = doc["snow"]
+    for key, value in values.items():
+        item = tomlkit.item(float(value))
+        was = f"; was {_toml_value(current[key])}" if key in current else ""
+        item.comment(f"{note}{was}")
         table[key] = item
     return _replace_site_file(path, doc)

@@ -1,0 +1,182 @@
+"""The paper's Fig. 14 for a road vehicle: ripples against suspension frequency.
+
+One vehicle type (mass, damping ratio, speed) passes again and again over the road
+(every passage a new vehicle of the same kind); its natural frequency (eq. 7) is
+swept, the wave number and height of the ripples it leaves are counted, and eq. (8),
+``n = alpha f^beta``, is fitted.
+
+The paper's conclusion is that a softer suspension makes fewer ripples (its
+criterion is the wave number alone, with the final height "nearly identical" across
+f). On a road with a real suspension's damping the heights differ too (a stiffer
+car's ripples grow more slowly), so the band recommended here minimises what a
+driver feels of both, the vertical acceleration amplitude the ripples impose at the
+study speed, ``a = (H / 2) (2 pi v / lambda)^2`` [m/s^2] (H the crest-to-trough
+height, lambda the wavelength): fewer, longer ripples and lower ones both lower it.
+"""
+
+import numpy as np
+
+from corrugation.model import fleet as fleet_model
+from corrugation.model import powerlaw, road
+from corrugation.parallel import ordered_map
+
+#: Default frequency range of the study [Hz] (the paper's Fig. 14: about 1 to 5.6 Hz).
+DEFAULT_FREQUENCY_RANGE_HZ = (1.0, 5.6)
+#: Default speed of the study [km/h]: the default fleet's car speed at a gate.
+DEFAULT_SPEED_KMH = 20.0
+#: Frequencies swept by default.
+DEFAULT_POINTS = 12
+#: Passages of the study by default: enough for the ripples to near their height
+#: limit at every frequency of the default range (the paper's run: 144 revolutions).
+DEFAULT_PASSAGES = 300
+#: Seeds of the initial roughness per frequency (heights averaged, median waves).
+DEFAULT_SEEDS = 3
+#: A frequency belongs to the recommended band when its vertical acceleration is
+#: within this fraction of the range above the smallest [-].
+BAND_TOLERANCE = 0.1
+
+
+def vertical_acceleration_m_s2(height_m, wavelength_m, speed_m_s):
+    """Acceleration amplitude of a wheel following sinusoidal ripples [m/s^2].
+
+    ``a = (H / 2) (2 pi v / lambda)^2``; 0 on a flat road (infinite wavelength).
+
+    Parameters
+    ----------
+    height_m : float
+        Crest-to-trough height H [m].
+    wavelength_m : float
+        Wavelength lambda [m].
+    speed_m_s : float
+        Speed v [m/s].
+    """
+    if not np.isfinite(wavelength_m):
+        return 0.0
+    return 0.5 * height_m * (2.0 * np.pi * speed_m_s / wavelength_m) ** 2
+
+
+def study_point(frequency_hz, *, speed_kmh=DEFAULT_SPEED_KMH, mass_kg=300.0,
+                damping_ratio=0.3, snow=None, road_params=None, passages=DEFAULT_PASSAGES,
+                seeds=DEFAULT_SEEDS):
+    """Ripples left by ``passages`` vehicles of one kind (mean over seeds).
+
+    Parameters
+    ----------
+    frequency_hz : float
+        Natural frequency f of eq. (7) [Hz].
+    speed_kmh : float, optional
+        Speed [km/h].
+    mass_kg : float, optional
+        Quarter-car sprung mass [kg].
+    damping_ratio : float, optional
+        Damping ratio [-].
+    snow : road.SnowParameters, optional
+        Default: the similarity defaults.
+    road_params : road.RoadParameters, optional
+        Default: the 50 m stretch.
+    passages : int, optional
+        Number of passages.
+    seeds : int, optional
+        Seeds 0, 1, ... of the initial roughness.
+
+    Returns
+    -------
+    dict
+        ``frequency_hz``, ``wave_number`` (median waves on the stretch),
+        ``wavelength_m`` (stretch / waves), ``predicted_height_m`` (mean ripple
+        height after the last passage), ``vertical_acceleration_m_s2``.
+    """
+    snow = snow or road.SnowParameters()
+    road_params = road_params or road.RoadParameters()
+    speed_m_s = speed_kmh / fleet_model.KMH_PER_M_S
+    one = road.passages(mass_kg, frequency_hz, damping_ratio, speed_m_s, snow, road_params)
+    waves, heights = [], []
+    for seed in range(seeds):
+        run = road.simulate_road(np.repeat(one, passages), snow,
+                                 road_params.replace(seed=seed))
+        waves.append(run.wave_number)
+        heights.append(float(run.height_per_passage_m[-1]))
+    n = int(np.median(waves))
+    wavelength = road_params.length_m / n if n else float("inf")
+    height = float(np.mean(heights))
+    return {"frequency_hz": float(frequency_hz), "wave_number": n,
+            "wavelength_m": wavelength, "predicted_height_m": height,
+            "vertical_acceleration_m_s2": float(
+                vertical_acceleration_m_s2(height, wavelength, speed_m_s))}
+
+
+def recommended_band(points, tolerance=BAND_TOLERANCE):
+    """The contiguous frequency band around the least vertical acceleration.
+
+    Parameters
+    ----------
+    points : list of dict
+        From :func:`study_point`, in increasing frequency.
+    tolerance : float, optional
+        Share of the acceleration range above the minimum still accepted [-].
+
+    Returns
+    -------
+    list of float
+        ``[low, high]`` [Hz].
+    """
+    severity = np.array([p["vertical_acceleration_m_s2"] for p in points])
+    heights = np.array([p["predicted_height_m"] for p in points])
+    limit = severity.min() + tolerance * (severity.max() - severity.min())
+    ok = severity <= limit
+    # The best point: least acceleration, then lowest height; grow the band around it.
+    best = min(np.flatnonzero(ok), key=lambda i: (severity[i], heights[i]))
+    low = high = best
+    while low > 0 and ok[low - 1]:
+        low -= 1
+    while high < len(points) - 1 and ok[high + 1]:
+        high += 1
+    return [points[low]["frequency_hz"], points[high]["frequency_hz"]]
+
+
+def vehicle_study(frequency_range_hz=DEFAULT_FREQUENCY_RANGE_HZ, *,
+                  speed_kmh=DEFAULT_SPEED_KMH, points=DEFAULT_POINTS, workers=None,
+                  progress=None, **kwargs):
+    """The Fig. 14 relation for a road vehicle, its eq. (8) fit and the best band.
+
+    Parameters
+    ----------
+    frequency_range_hz : tuple of float, optional
+        Lowest and highest natural frequency [Hz].
+    speed_kmh : float, optional
+        Vehicle speed [km/h].
+    points : int, optional
+        Frequencies swept, evenly spaced (>= 2).
+    workers : int, optional
+        Threads.
+    progress : callable, optional
+        ``progress(done, total)``.
+    **kwargs
+        ``mass_kg``, ``damping_ratio``, ``snow``, ``road_params``, ``passages``,
+        ``seeds`` of :func:`study_point`.
+
+    Returns
+    -------
+    dict
+        ``points`` (list of :func:`study_point` dicts), ``fit`` (``alpha``, ``beta``,
+        ``r2`` of eq. 8 over the rippled points, or None), ``recommended_frequency_hz``
+        ([low, high]), ``speed_kmh``.
+    """
+    low, high = frequency_range_hz
+    if not 0 < low < high:
+        raise ValueError(f"frequency range must have 0 < low < high, not {low}:{high}")
+    if points < 2:
+        raise ValueError(f"a vehicle study needs at least 2 frequencies, not {points}")
+    if not speed_kmh > 0:
+        raise ValueError(f"speed must be > 0 km/h, not {speed_kmh}")
+    frequencies = np.linspace(low, high, points)
+    rows = ordered_map(lambda f: study_point(f, speed_kmh=speed_kmh, **kwargs),
+                       frequencies, workers=workers, progress=progress)
+    rippled = [p for p in rows if p["wave_number"] > 0]
+    try:
+        fit = powerlaw.fit_power_law([p["frequency_hz"] for p in rippled],
+                                     [p["wave_number"] for p in rippled])
+    except ValueError:
+        fit = None
+    return {"points": rows, "fit": fit, "recommended_frequency_hz": recommended_band(rows),
+            "speed_kmh": float(speed_kmh)}

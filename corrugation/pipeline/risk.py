@@ -1,0 +1,541 @@
+"""From a triggered day to a risk: road-scale simulation, risk level and advice.
+
+For one site and local date (:func:`assess_day`, which the nightly flow calls):
+
+1. **Conditions** come from ``daily_conditions`` (``conditions.evaluate_site`` must
+   have run). A day that is not triggered is stored with risk ``none`` and no
+   simulation.
+2. **Traffic.** The vehicles of each qualifying hour (``traffic_hourly``, the hour
+   ending at the qualifying hour's end, as the conditions engine pairs them), in
+   time order. An hour without a usable count is taken at the site's
+   ``traffic_onset_vehicles_per_h`` (the engine let it qualify as "not failing";
+   the day gets a caveat). In daily mode (no hourly weather) the hours are the
+   day's hours whose traffic reached the onset level, or, without traffic,
+   ``min_trigger_hours`` hours at the onset level.
+3. **Simulation** (``model.road``, docs/MODEL.md "Road mode"): an ensemble of
+   ``ensemble_members`` road days (default 200) over the snow-parameter range
+   (Latin hypercube, ``model.ensemble``), each member drawing its vehicles from the
+   site's fleet mix, at most ``max_simulated_passages`` passages with the rest
+   represented by passage scaling. Seeds derive from the site id and the date, so a
+   re-run stores the same content.
+4. **Prediction**: the members' median ripple height and wavelength at the end of
+   the day, the 10th-90th percentile height band, the growth curve (median and band
+   per passage), the passages until the median reaches ``hazard_height_m`` and the
+   share of members that reach it.
+5. **Risk level** (:func:`risk_level`): from the simulated height against the
+   hazard height, then moved by what the cameras saw (``ripple_days``).
+6. **Advice** (:func:`advice`): fleet-wide softer and stiffer suspensions (the
+   paper's Fig. 14 reasoning), speed limits and traffic regulation, each simulated
+   with the same random numbers as a baseline ensemble and ranked by the change of
+   the predicted height; pavement heating, which the paper names but the mechanical
+   model cannot simulate, is listed last with its basis.
+
+The row goes to ``risk_results`` (view ``risk_daily``, docs/SCHEMA.md), replacing
+the day's row in one transaction.
+"""
+
+import hashlib
+import json
+import math
+
+import numpy as np
+import pandas as pd
+
+from corrugation.model import ensemble, fleet, road
+from corrugation.pipeline import conditions, paths, sites, store
+
+RISK_LEVELS = ("none", "low", "moderate", "high")
+RIPPLES_SEEN, CLEAN_ROAD, NO_CAMERA = "ripples seen", "clean road", "no camera data"
+#: Version of the road model and risk rules stored with each row.
+MODEL_VERSION = "road-risk-1"
+#: A day's prediction is moderate from this share of the hazard height on [-].
+MODERATE_SHARE = 0.5
+#: Points of the stored growth curve (evenly spaced in passages).
+GROWTH_POINTS = 48
+
+CAVEAT_TRAFFIC_ASSUMED = ("traffic unknown in {n} qualifying hour(s): taken at the "
+                          "onset level of {v:g} vehicles/h")
+
+ROW_COLUMNS = (
+    "site_id", "local_date", "triggered", "severity", "risk_level", "predicted_height_m",
+    "predicted_wavelength_m", "height_low_m", "height_high_m", "wavelength_low_m",
+    "wavelength_high_m", "hazard_height_m", "passages_to_hazard", "probability_hazard",
+    "vehicles", "passages", "passage_scale", "ensemble_members", "qualifying_hours",
+    "camera_evidence", "observed_wavelength_m", "explanation", "advice_json",
+    "growth_json", "caveats", "snow_json", "model_version")
+
+
+def site_fleet(site):
+    """The site's fleet mix (``[fleet.*]``, else ``fleet.DEFAULT_FLEET``)."""
+    return fleet.fleet_from_config(site.fleet or fleet.DEFAULT_FLEET)
+
+
+def site_snow(site):
+    """The site's snow parameters (``[snow]`` over the similarity defaults)."""
+    values = {k: float(v) for k, v in site.snow.items() if k != "uncertainty"}
+    try:
+        return road.SnowParameters(**values)
+    except TypeError as exc:
+        raise ValueError(f"site {site.id}: [snow]: {exc}") from None
+
+
+def site_uncertainty(site):
+    """The site's ensemble ranges (``[snow.uncertainty]`` over the defaults)."""
+    table = {k: tuple(float(x) for x in v)
+             for k, v in site.snow.get("uncertainty", {}).items()}
+    unknown = sorted(set(table) - {f for f in road.SnowParameters.__dataclass_fields__})
+    if unknown:
+        raise ValueError(f"site {site.id}: [snow.uncertainty]: unknown field "
+                         f"{', '.join(unknown)}")
+    return dict(ensemble.DEFAULT_UNCERTAINTY) | table
+
+
+def site_road(site):
+    """The simulated stretch of the site (``[risk]`` road_length_m, cell_length_m)."""
+    return road.RoadParameters(length_m=float(site.risk["road_length_m"]),
+                               cell_length_m=float(site.risk["cell_length_m"]))
+
+
+def day_seed(site_id, day):
+    """A seed fixed by the site and the date (the same on every re-run)."""
+    digest = hashlib.sha256(f"{site_id}/{day.isoformat()}".encode()).digest()
+    return int.from_bytes(digest[:4], "little")
+
+
+def _resolve_site(site):
+    return sites.get_site(paths.data_home(), site) if isinstance(site, str) else site
+
+
+def read_day(db_path, site, day):
+    """The day's conditions row, traffic and ripple-day rows from the history.
+
+    Returns
+    -------
+    condition : dict or None
+        The ``daily_conditions`` row.
+    traffic : pandas.DataFrame
+        ``traffic_hourly`` around the day (hour_start, vehicles, qc_flags).
+    ripples : pandas.DataFrame
+        ``ripple_days`` of the date (camera_id, frames_ok, onset_at, wavelength_m).
+    """
+    with store.reader(db_path) as con:
+        frame = con.execute(
+            "SELECT triggered, severity, mode, hours, qualifying_hours, caveats "
+            "FROM daily_conditions WHERE site_id = ? AND local_date = ?",
+            [site.id, day]).df()
+        start = pd.Timestamp(day, tz=site.timezone).tz_convert("UTC")
+        traffic = con.execute(
+            "SELECT hour_start, vehicles, qc_flags FROM traffic_hourly WHERE site_id = ? "
+            "AND hour_start >= ? AND hour_start < ? ORDER BY hour_start",
+            [site.id, start - pd.Timedelta(hours=1), start + pd.Timedelta(hours=25)]).df()
+        ripples = con.execute(
+            "SELECT camera_id, frames_ok, onset_at, wavelength_m FROM ripple_days "
+            "WHERE site_id = ? AND local_date = ? ORDER BY camera_id",
+            [site.id, day]).df()
+    condition = frame.iloc[0].to_dict() if len(frame) else None
+    if len(traffic):
+        traffic["hour_start"] = pd.to_datetime(traffic["hour_start"], utc=True)
+    return condition, traffic, ripples
+
+
+def utc_instant(instant):
+    """An instant as a UTC timestamp (DuckDB lists of TIMESTAMPTZ arrive naive, in
+    the connection's UTC)."""
+    stamp = pd.Timestamp(instant)
+    return stamp.tz_localize("UTC") if stamp.tzinfo is None else stamp.tz_convert("UTC")
+
+
+def vehicles_per_qualifying_hour(condition, traffic, thresholds, timezone, day):
+    """Vehicles of each hour simulated, in time order, and the caveats.
+
+    Parameters
+    ----------
+    condition : dict
+        The ``daily_conditions`` row.
+    traffic : pandas.DataFrame
+        ``traffic_hourly`` rows around the day.
+    thresholds : dict
+        The site's thresholds.
+    timezone : str
+        The site's zone.
+    day : datetime.date
+        The local date.
+
+    Returns
+    -------
+    vehicles : list of float
+        [vehicles/h].
+    caveats : list of str
+    """
+    counts = conditions.traffic_by_hour_end(traffic)
+    onset = float(thresholds["traffic_onset_vehicles_per_h"])
+    ends = [utc_instant(t) for t in condition["qualifying_hours"]]
+    caveats = []
+    if not ends:  # daily mode: the day's hours whose traffic reached the onset level
+        day_start = pd.Timestamp(day, tz=timezone).tz_convert("UTC")
+        in_day = counts[(counts.index > day_start)
+                        & (counts.index <= day_start + pd.Timedelta(hours=24))]
+        busy = in_day[in_day >= onset]
+        if len(busy):
+            return [float(v) for v in busy], caveats
+        hours = int(thresholds["min_trigger_hours"])
+        caveats.append(f"daily data without hourly traffic reaching the onset level: "
+                       f"{hours} h at {onset:g} vehicles/h assumed")
+        return [onset] * hours, caveats
+    vehicles, unknown = [], 0
+    for end in ends:
+        value = counts.get(end, math.nan)
+        if not np.isfinite(value):
+            value, unknown = onset, unknown + 1
+        vehicles.append(float(value))
+    if unknown:
+        caveats.append(CAVEAT_TRAFFIC_ASSUMED.format(n=unknown, v=onset))
+    return vehicles, caveats
+
+
+def camera_evidence(ripples):
+    """What the cameras saw that day, and the observed wavelength [m] (or None)."""
+    if not len(ripples):
+        return NO_CAMERA, None
+    seen = ripples[ripples["onset_at"].notna()]
+    if len(seen):
+        wavelengths = seen["wavelength_m"].dropna()
+        return RIPPLES_SEEN, float(wavelengths.median()) if len(wavelengths) else None
+    if (ripples["frames_ok"] > 0).any():
+        return CLEAN_ROAD, None
+    return NO_CAMERA, None
+
+
+def risk_level(triggered, height_m, height_high_m, hazard_height_m, evidence,
+               moderate_share=MODERATE_SHARE):
+    """The day's risk level from the simulated height and the cameras.
+
+    ========================================================  ==========
+    simulated (median height H, band top H90, hazard Hz)      base level
+    ========================================================  ==========
+    not triggered                                             none
+    H >= Hz                                                   high
+    H >= moderate_share Hz, or H90 >= Hz                      moderate
+    otherwise                                                 low
+    ========================================================  ==========
+
+    Then, for a triggered day: "ripples seen" raises the level by one (at most
+    high), "clean road" lowers it by one (at least none), "no camera data" leaves it.
+
+    Parameters
+    ----------
+    triggered : bool
+        The conditions held.
+    height_m, height_high_m : float
+        Median and upper-band ripple height at the end of the day [m].
+    hazard_height_m : float
+        Hazard height [m].
+    evidence : str
+        "ripples seen", "clean road" or "no camera data".
+    moderate_share : float, optional
+        Share of the hazard height from which the level is moderate [-].
+
+    Returns
+    -------
+    str
+        One of :data:`RISK_LEVELS`.
+    """
+    if not triggered:
+        return "none"
+    if height_m >= hazard_height_m:
+        level = 3
+    elif height_m >= moderate_share * hazard_height_m or height_high_m >= hazard_height_m:
+        level = 2
+    else:
+        level = 1
+    if evidence == RIPPLES_SEEN:
+        level = min(level + 1, 3)
+    elif evidence == CLEAN_ROAD:
+        level = max(level - 1, 0)
+    return RISK_LEVELS[level]
+
+
+def summarize_members(members, hazard_height_m):
+    """Median, band, growth curve and hazard passages of an ensemble.
+
+    Returns
+    -------
+    dict
+        ``height_m``, ``height_band_m``, ``wavelength_m``, ``wavelength_band_m``,
+        ``passages_to_hazard`` (real passages, None when the median never reaches
+        it), ``probability_hazard``, ``growth`` (list of
+        ``{"passage", "height_m", "low_m", "high_m"}``), ``passages``, ``passage_scale``.
+    """
+    finals = [m.final_height_m for m in members]
+    wavelengths = [m.wavelength_m for m in members]
+    finite = [w for w in wavelengths if np.isfinite(w)]
+    scale = members[0].passage_scale
+    heights = np.array([m.height_per_passage_m for m in members])
+    simulated = heights.shape[1]
+    growth, to_hazard = [], None
+    if simulated:
+        median = np.median(heights, axis=0)
+        low, high = np.percentile(heights, ensemble.BAND_PERCENTILES, axis=0)
+        reached = np.flatnonzero(median >= hazard_height_m)
+        to_hazard = int(math.ceil((reached[0] + 1) * scale)) if reached.size else None
+        picks = np.unique(np.linspace(0, simulated - 1, min(GROWTH_POINTS, simulated))
+                          .round().astype(int))
+        growth = [{"passage": int(round((i + 1) * scale)), "height_m": float(median[i]),
+                   "low_m": float(low[i]), "high_m": float(high[i])} for i in picks]
+    return {
+        "height_m": float(np.median(finals)), "height_band_m": list(ensemble.band(finals)),
+        "wavelength_m": float(np.median(finite)) if finite else None,
+        "wavelength_band_m": list(ensemble.band(finite)) if finite else [None, None],
+        "passages_to_hazard": to_hazard,
+        "probability_hazard": float(np.mean([h >= hazard_height_m for h in finals])),
+        "growth": growth, "passages": simulated, "passage_scale": float(scale)}
+
+
+#: What the paper says of pavement heating, and why it is not simulated.
+HEATING_BASIS = ("named by the paper as a preventive measure (Zheng et al., \"Field "
+                 "observation\": traffic regulation, pavement heating, vehicle "
+                 "modifications); the mechanical model has no heat, so its effect is not "
+                 "simulated: a surface kept above 0 degC has no snow layer to ripple, "
+                 "which removes the conditions rather than slowing growth")
+
+
+def _variant(label, action, members, base_height, base_members, hazard, detail, **extra):
+    summary = summarize_members(members, hazard)
+    effect = (summary["height_m"] - base_height) / base_height if base_height > 0 else 0.0
+    return {"action": action, "effect": float(effect), "variant": label,
+            "predicted_height_m": summary["height_m"],
+            "predicted_wavelength_m": summary["wavelength_m"],
+            "passages_to_hazard": summary["passages_to_hazard"],
+            "simulated": True, "members": len(members), "detail": detail,
+            "basis": "simulated: relative change of the median ripple height at the end "
+                     f"of the day against the same {base_members}-member ensemble "
+                     "without the measure", **extra}
+
+
+def advice(site, vehicles, seed, *, members=None, progress=None):
+    """Measures ranked by their simulated effect on the day's ripple height.
+
+    Parameters
+    ----------
+    site : sites.Site
+        The site (fleet, snow, ``[risk]`` settings).
+    vehicles : list of float
+        Vehicles of each simulated hour [vehicles/h].
+    seed : int
+        The day's seed (shared by every variant: common random numbers).
+    members : int, optional
+        Members per variant (default ``[risk] advice_members``).
+    progress : callable, optional
+        ``progress(done, total)`` over the variants.
+
+    Returns
+    -------
+    list of dict
+        ``action``, ``effect`` (relative change of the predicted height; negative
+        is better; None when not simulated), ``predicted_height_m``,
+        ``passages_to_hazard``, ``detail``, ``basis``, ``simulated``...; simulated
+        measures first, by effect, then the ones that cannot be simulated.
+    """
+    cfg = site.risk
+    members = int(members or cfg["advice_members"])
+    fleet_mix, snow, road_params = site_fleet(site), site_snow(site), site_road(site)
+    hazard = float(cfg["hazard_height_m"])
+    common = dict(members=members, seed=seed, uncertainty=site_uncertainty(site),
+                  max_passages=int(cfg["max_simulated_passages"]))
+    variants = [("baseline", vehicles, {})]
+    for factor in cfg["frequency_factors"]:
+        variants.append((f"frequency x{factor:g}", vehicles,
+                         {"frequency_factor": float(factor)}))
+    for limit in cfg["speed_limits_kmh"]:
+        variants.append((f"speed limit {limit:g} km/h", vehicles,
+                         {"speed_limit_kmh": float(limit)}))
+    keep = 1.0 - float(cfg["traffic_reduction"])
+    variants.append(("traffic regulation", [v * keep for v in vehicles], {}))
+    runs = {}
+    for i, (label, hours, extra) in enumerate(variants):
+        runs[label] = ensemble.run_ensemble(fleet_mix, hours, snow, road_params,
+                                            **common, **extra)
+        if progress:
+            progress(i + 1, len(variants))
+    base = summarize_members(runs["baseline"], hazard)["height_m"]
+    out = []
+    mean_f = fleet.reference_vehicle(fleet_mix).frequency_mean_hz
+    for factor in cfg["frequency_factors"]:
+        softer = factor < 1.0
+        out.append(_variant(
+            f"frequency x{factor:g}", "softer suspension" if softer else "stiffer suspension",
+            runs[f"frequency x{factor:g}"], base, members, hazard,
+            f"every vehicle's natural frequency x{factor:g} (a {mean_f:g} Hz "
+            f"{fleet.reference_vehicle(fleet_mix).name} to {mean_f * factor:.2f} Hz)",
+            frequency_factor=float(factor)))
+    for limit in cfg["speed_limits_kmh"]:
+        out.append(_variant(f"speed limit {limit:g} km/h", "speed limit",
+                            runs[f"speed limit {limit:g} km/h"], base, members, hazard,
+                            f"vehicles faster than {limit:g} km/h slowed to it",
+                            speed_limit_kmh=float(limit)))
+    out.append(_variant("traffic regulation", "traffic regulation",
+                        runs["traffic regulation"], base, members, hazard,
+                        f"{cfg['traffic_reduction']:.0%} fewer vehicles in the "
+                        "qualifying hours (the paper's treatment)",
+                        traffic_reduction=float(cfg["traffic_reduction"])))
+    # The best softer and the best stiffer suspension only, then rank by effect.
+    best = {}
+    for item in out:
+        key = item["action"] if item["action"] != "speed limit" else item["variant"]
+        if key not in best or item["effect"] < best[key]["effect"]:
+            best[key] = item
+    ranked = sorted(best.values(), key=lambda item: (item["effect"], item["variant"]))
+    ranked.append({"action": "pavement heating", "effect": None, "variant": "heating",
+                   "predicted_height_m": None, "predicted_wavelength_m": None,
+                   "passages_to_hazard": None, "simulated": False, "members": 0,
+                   "detail": "keep the road surface above 0 degC in the qualifying hours",
+                   "basis": HEATING_BASIS})
+    for rank, item in enumerate(ranked, start=1):
+        item["rank"] = rank
+    return ranked
+
+
+def explain(result):
+    """Plain-language sentences of a day's risk, for the report."""
+    day = result["date"]
+    if not result["triggered"]:
+        return (f"{day}: conditions not met (severity {result['severity']}); no ripple "
+                f"growth expected, risk none.")
+    hazard_mm = result["hazard_height_m"] * 1e3
+    low, high = result["height_band_m"]
+    wl = result["predicted_wavelength_m"]
+    reach = (f"the median reaches the {hazard_mm:g} mm hazard height after about "
+             f"{result['passages_to_hazard']} passages"
+             if result["passages_to_hazard"] is not None else
+             f"the median stays below the {hazard_mm:g} mm hazard height")
+    text = (f"{day}: {result['vehicles']:.0f} vehicles in {result['qualifying_hours']} "
+            f"qualifying hour(s) are predicted to leave ripples "
+            f"{result['predicted_height_m'] * 1e3:.1f} mm high "
+            f"(10-90 %: {low * 1e3:.1f}-{high * 1e3:.1f} mm)"
+            + (f", {wl:.2f} m apart" if wl is not None else "")
+            + f"; {reach} ({result['probability_hazard']:.0%} of "
+            f"{result['ensemble_members']} snow scenarios reach it). Cameras: "
+            f"{result['camera_evidence']}"
+            + (f" (observed wavelength {result['observed_wavelength_m']:.2f} m)"
+               if result["observed_wavelength_m"] is not None else "")
+            + f". Risk {result['risk_level']}.")
+    simulated = [a for a in result["advice"] if a["simulated"] and a["effect"] < 0]
+    if simulated:
+        top = simulated[0]
+        text += (f" Most effective measure simulated: {top['action']} "
+                 f"({top['detail']}), {top['effect']:+.0%} height.")
+    return text
+
+
+def assess_day(db_path, site, date, *, progress=None):
+    """Evaluate one site-day, store it in ``risk_daily`` and return it.
+
+    Parameters
+    ----------
+    db_path : pathlib.Path
+        The history database.
+    site : sites.Site or str
+        The site (a name is looked up in the default data home).
+    date : datetime.date
+        The site's local date.
+    progress : callable, optional
+        ``progress(done, total)`` over the ensemble runs, then the advice variants.
+
+    Returns
+    -------
+    dict
+        ``site``, ``date``, ``triggered``, ``risk_level``, ``predicted_height_m``,
+        ``predicted_wavelength_m``, ``height_band_m`` ([low, high]),
+        ``passages_to_hazard``, ``advice`` (ranked list), and ``severity``,
+        ``hazard_height_m``, ``probability_hazard``, ``vehicles``, ``passages``,
+        ``passage_scale``, ``ensemble_members``, ``qualifying_hours``,
+        ``camera_evidence``, ``observed_wavelength_m``, ``wavelength_band_m``,
+        ``growth``, ``caveats``, ``snow``, ``explanation``, ``model_version``.
+
+    Raises
+    ------
+    ValueError
+        The date has no ``daily_conditions`` row (run the conditions first).
+    store.StoreError
+        No history database.
+    """
+    site = _resolve_site(site)
+    condition, traffic, ripples = read_day(db_path, site, date)
+    if condition is None:
+        raise ValueError(f"no conditions for site {site.id} on {date.isoformat()}: run "
+                         f"corrugation conditions --site {site.id} --start "
+                         f"{date.isoformat()} --end {date.isoformat()} first")
+    cfg = site.risk
+    hazard = float(cfg["hazard_height_m"])
+    evidence, observed = camera_evidence(ripples)
+    snow = site_snow(site)
+    result = {"site": site.id, "date": date.isoformat(),
+              "triggered": bool(condition["triggered"]), "severity": condition["severity"],
+              "risk_level": "none", "predicted_height_m": None,
+              "predicted_wavelength_m": None, "height_band_m": [None, None],
+              "wavelength_band_m": [None, None], "passages_to_hazard": None,
+              "probability_hazard": None, "hazard_height_m": hazard, "vehicles": 0.0,
+              "passages": 0, "passage_scale": 1.0, "ensemble_members": 0,
+              "qualifying_hours": 0, "camera_evidence": evidence,
+              "observed_wavelength_m": observed, "advice": [], "growth": [],
+              "caveats": [], "snow": snow.as_dict(), "model_version": MODEL_VERSION}
+    if result["triggered"]:
+        vehicles, caveats = vehicles_per_qualifying_hour(
+            condition, traffic, site.thresholds, site.timezone, date)
+        seed = day_seed(site.id, date)
+        members = ensemble.run_ensemble(
+            site_fleet(site), vehicles, snow, site_road(site),
+            members=int(cfg["ensemble_members"]), seed=seed,
+            uncertainty=site_uncertainty(site),
+            max_passages=int(cfg["max_simulated_passages"]), progress=progress)
+        summary = summarize_members(members, hazard)
+        result.update(
+            predicted_height_m=summary["height_m"], height_band_m=summary["height_band_m"],
+            predicted_wavelength_m=summary["wavelength_m"],
+            wavelength_band_m=summary["wavelength_band_m"],
+            passages_to_hazard=summary["passages_to_hazard"],
+            probability_hazard=summary["probability_hazard"], growth=summary["growth"],
+            passages=summary["passages"], passage_scale=summary["passage_scale"],
+            vehicles=float(sum(vehicles)), ensemble_members=len(members),
+            qualifying_hours=len(vehicles), caveats=caveats,
+            risk_level=risk_level(True, summary["height_m"], summary["height_band_m"][1],
+                                  hazard, evidence))
+        result["advice"] = advice(site, vehicles, seed, progress=progress)
+    result["explanation"] = explain(result)
+    write_day(db_path, site.id, date, result)
+    return result
+
+
+def _row(site_id, day, r):
+    low, high = r["height_band_m"]
+    wl_low, wl_high = r["wavelength_band_m"]
+    return {
+        "site_id": site_id, "local_date": day, "triggered": r["triggered"],
+        "severity": r["severity"], "risk_level": r["risk_level"],
+        "predicted_height_m": r["predicted_height_m"],
+        "predicted_wavelength_m": r["predicted_wavelength_m"], "height_low_m": low,
+        "height_high_m": high, "wavelength_low_m": wl_low, "wavelength_high_m": wl_high,
+        "hazard_height_m": r["hazard_height_m"],
+        "passages_to_hazard": r["passages_to_hazard"],
+        "probability_hazard": r["probability_hazard"], "vehicles": r["vehicles"],
+        "passages": r["passages"], "passage_scale": r["passage_scale"],
+        "ensemble_members": r["ensemble_members"],
+        "qualifying_hours": r["qualifying_hours"], "camera_evidence": r["camera_evidence"],
+        "observed_wavelength_m": r["observed_wavelength_m"],
+        "explanation": r["explanation"],
+        "advice_json": json.dumps(r["advice"], sort_keys=True),
+        "growth_json": json.dumps(r["growth"], sort_keys=True),
+        "caveats": r["caveats"], "snow_json": json.dumps(r["snow"], sort_keys=True),
+        "model_version": r["model_version"]}
+
+
+def write_day(db_path, site_id, day, result):
+    """Replace the site's ``risk_results`` row of ``day`` with ``result``."""
+    row = _row(site_id, day, result)
+    with store.writer(db_path) as con, store.transaction(con):
+        con.execute("DELETE FROM risk_results WHERE site_id = ? AND local_date = ?",
+                    [site_id, day])
+        con.execute(f"INSERT INTO risk_results ({', '.join(ROW_COLUMNS)}) VALUES "
+                    f"({', '.join('?' for _ in ROW_COLUMNS)})",
+                    [row[c] for c in ROW_COLUMNS])
+

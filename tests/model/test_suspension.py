@@ -1,0 +1,41 @@
+"""Tests of corrugation.model.suspension: Fig. 14 for a road vehicle."""
+
+import math
+
+import pytest
+
+from corrugation.model import suspension
+
+
+def test_vehicle_study_counts_more_waves_at_higher_frequency():
+    """n grows with f as in Fig. 14, and eq. 8 fits with a positive exponent."""
+    study = suspension.vehicle_study((1.0, 5.0), points=3, passages=250, seeds=1)
+    waves = [p["wave_number"] for p in study["points"]]
+    assert waves == sorted(waves) and waves[0] < waves[-1]
+    assert 0.5 < study["fit"]["beta"] < 1.2
+    low, high = study["recommended_frequency_hz"]
+    assert 1.0 <= low <= high <= 5.0
+
+
+def test_recommended_band_is_around_the_least_acceleration():
+    """The band grows from the minimum while within the tolerance."""
+    points = [{"frequency_hz": f, "predicted_height_m": 0.01, "wave_number": 1,
+               "vertical_acceleration_m_s2": a}
+              for f, a in ((1.0, 5.0), (2.0, 1.0), (3.0, 1.2), (4.0, 9.0))]
+    assert suspension.recommended_band(points, tolerance=0.1) == [2.0, 3.0]
+
+
+@pytest.mark.parametrize("height, wavelength, speed, expected", [
+    (0.02, 2.0, 5.0, 0.01 * (2 * math.pi * 2.5) ** 2), (0.02, math.inf, 5.0, 0.0)])
+def test_vertical_acceleration(height, wavelength, speed, expected):
+    """a = (H/2)(2 pi v / lambda)^2; zero on a flat road."""
+    assert suspension.vertical_acceleration_m_s2(height, wavelength, speed) == \
+        pytest.approx(expected)
+
+
+@pytest.mark.parametrize("kwargs", [{"frequency_range_hz": (3.0, 1.0)}, {"points": 1},
+                                    {"speed_kmh": 0.0}])
+def test_invalid_study(kwargs):
+    """Bad ranges, too few points and no speed are refused."""
+    with pytest.raises(ValueError):
+        suspension.vehicle_study(**kwargs)
