@@ -1097,7 +1097,9 @@ def build_parser():
     qry = sub.add_parser("query", help="run read-only SQL on the history",
                          description="Run read-only SQL on the history: the views "
                          "weather_hourly, weather_daily, traffic_hourly, photos, "
-                         "ripple_timeline, ripple_days, daily_conditions, ingest_runs, rejected_inputs "
+                         "ripple_timeline, ripple_days, daily_conditions, conditions_outlook, "
+                         "weather_forecast_hourly, risk_daily, nightly_runs, ingest_runs, "
+                         "rejected_inputs "
                          "(docs/SCHEMA.md).")
     qry.add_argument("sql", help="SQL text, e.g. \"SELECT * FROM weather_daily LIMIT 5\"")
     qry.add_argument("--format", choices=("table", "csv", "json"), default="table")
@@ -1268,6 +1270,9 @@ def build_parser():
     trn.add_argument("--workers", type=int, help="processes (default: all CPUs)")
     _home_arguments(trn)
     trn.set_defaults(handler=cmd_train_detector)
+
+    from corrugation.flows import commands as flow_commands
+    flow_commands.add_commands(sub, _home_arguments, _date)
     return parser
 
 

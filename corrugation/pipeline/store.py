@@ -508,20 +508,23 @@ def load(con, kind, frame, run, rejections):
     match = " AND ".join(f"{table}.{k} = incoming.{k}" for k in key)
     # Flags travel as text and become lists in SQL: converting tens of thousands of
     # (mostly empty) Python lists costs DuckDB more than splitting a few strings.
-    incoming = frame[list(columns)].assign(qc_flags=[
-        FLAG_SEPARATOR.join(flags) if len(flags) else None for flags in frame["qc_flags"]])
+    # Typed as text even when empty or all None (else pandas makes it a float column).
+    incoming = frame[list(columns)].assign(qc_flags=pd.Series(
+        [FLAG_SEPARATOR.join(flags) if len(flags) else None for flags in frame["qc_flags"]],
+        index=frame.index, dtype=object))
     selected = ", ".join(
         f"CASE WHEN qc_flags IS NULL THEN []::VARCHAR[] "
         f"ELSE string_split(qc_flags, chr({ord(FLAG_SEPARATOR)})) END" if c == "qc_flags"
         else c for c in columns)
     with transaction(con):
-        con.register("incoming", incoming)
-        try:
-            con.execute(f"DELETE FROM {table} USING incoming WHERE {match}")
-            con.execute(f"INSERT INTO {table} ({', '.join(columns)}) "
-                        f"SELECT {selected} FROM incoming")
-        finally:
-            con.unregister("incoming")
+        if len(incoming):  # an input whose every row was refused loads nothing
+            con.register("incoming", incoming)
+            try:
+                con.execute(f"DELETE FROM {table} USING incoming WHERE {match}")
+                con.execute(f"INSERT INTO {table} ({', '.join(columns)}) "
+                            f"SELECT {selected} FROM incoming")
+            finally:
+                con.unregister("incoming")
         record_run(con, run, rejections)
 
 

@@ -388,7 +388,7 @@ def analyze_camera_day(db_path, site_id, camera_id, local_date, *, timezone,
                        workers=None, smooth_window=SMOOTH_WINDOW,
                        presence_threshold=PRESENCE_THRESHOLD,
                        sustain_frames=SUSTAIN_FRAMES, growth_fraction=GROWTH_FRACTION,
-                       now=None):
+                       now=None, results=None):
     """Analyse one camera's frames of one local day and store the results.
 
     Reads the camera's frames captured in the local day (local midnight to local
@@ -432,6 +432,10 @@ def analyze_camera_day(db_path, site_id, camera_id, local_date, *, timezone,
         As for :func:`ripple_timeline` and :func:`day_summary` (same defaults).
     now : datetime.datetime, optional
         The ``analysed_at`` instant (tz-aware); default the present.
+    results : list of dict, optional
+        :func:`detect.analyze_path` results of :func:`day_frames`' paths, in its
+        order, when the frames were analysed elsewhere (the nightly flow analyses
+        them in batches on its task runner); default: analysed here.
 
     Returns
     -------
@@ -459,9 +463,12 @@ def analyze_camera_day(db_path, site_id, camera_id, local_date, *, timezone,
     end = datetime.datetime.combine(day + datetime.timedelta(days=1), datetime.time(0),
                                     tzinfo=zone)
     photos, previous_evidence = _read_day(db_path, site_id, camera_id, day, start, end)
-
-    results = detect.analyze_paths(photos["path"].tolist(), calibration, model=model,
-                                   workers=workers, progress=progress)
+    if results is None:
+        results = detect.analyze_paths(photos["path"].tolist(), calibration, model=model,
+                                       workers=workers, progress=progress)
+    elif [r["path"] for r in results] != photos["path"].astype(str).tolist():
+        raise ValueError(f"{site_id}/{camera_id} {day}: the results given are not of the"
+                         f" day's {len(photos)} catalogued frames in order")
     frames = photos.assign(
         frame_ok=[r["frame_ok"] for r in results], reason=[r["reason"] for r in results],
         ripple_present=pd.array([r["ripple_present"] for r in results], dtype="boolean"),
@@ -497,6 +504,32 @@ def analyze_camera_day(db_path, site_id, camera_id, local_date, *, timezone,
     for stale in set(previous_evidence) - set(evidence_paths):
         pathlib.Path(stale).unlink(missing_ok=True)
     return summary
+
+
+def day_frames(db_path, site_id, camera_id, local_date, *, timezone):
+    """Paths of a camera's catalogued frames of one local day, in capture order.
+
+    Parameters
+    ----------
+    db_path : str or pathlib.Path
+        The history database.
+    site_id, camera_id : str
+        Whose frames.
+    local_date : datetime.date or str
+        The site's local date.
+    timezone : str or zoneinfo.ZoneInfo
+        The site's IANA time zone.
+
+    Returns
+    -------
+    list of str
+    """
+    zone, day = _zone(timezone), _as_date(local_date)
+    start = datetime.datetime.combine(day, datetime.time(0), tzinfo=zone)
+    end = datetime.datetime.combine(day + datetime.timedelta(days=1), datetime.time(0),
+                                    tzinfo=zone)
+    photos, _ = _read_day(pathlib.Path(db_path), site_id, camera_id, day, start, end)
+    return photos["path"].astype(str).tolist()
 
 
 def _zone(timezone):

@@ -294,3 +294,20 @@ def test_forecasts_go_to_their_own_table_never_to_observations(env, tmp_path):
                            "weather_forecast_hourly ORDER BY issued_at, observed_at").fetchall()
     assert len(rows) == 6 and {str(r[1]) for r in rows} == {"2016-01-19"}
     assert [r[2] for r in rows] == [-3.0] * 3 + [-1.0] * 3
+
+
+def test_a_photo_folder_whose_every_frame_is_refused_is_recorded(tmp_path):
+    """All frames unreadable: nothing is loaded, every file is a stored rejection."""
+    from corrugation.pipeline import sites, store
+    from corrugation.pipeline.ingest.load import ingest_path
+    folder = tmp_path / "cam"
+    folder.mkdir()
+    for name in ("a_20260115_110000.jpg", "b_20260115_120000.jpg"):
+        (folder / name).write_bytes(b"not a jpeg")
+    site = sites.get_site(tmp_path, "sapporo-tollgate")
+    db = tmp_path / "h.duckdb"
+    report = ingest_path(db, "photos", folder, site, {site.id: site}, camera_id="gate-north")
+    assert not report.error and report.accepted == 0 and report.rejected == 2
+    with store.reader(db) as con:
+        assert con.execute("SELECT count(*) FROM photos").fetchone() == (0,)
+        assert con.execute("SELECT count(*) FROM rejected_inputs").fetchone() == (2,)

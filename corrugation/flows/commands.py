@@ -1,0 +1,224 @@
+"""The CLI's flow commands: ``nightly``, ``backfill``, ``serve`` and ``demo``.
+
+Kept apart from :mod:`corrugation.cli` because each imports Prefect, which must
+see its settings (:func:`corrugation.flows.prefect_environment`) before its first
+import; the other commands never import it.
+"""
+
+import contextlib
+import json
+import sys
+
+from corrugation.flows import prefect_environment
+from corrugation.pipeline import paths, sites
+
+#: The nightly schedule served by default: 02:00 in each site's own time zone.
+DEFAULT_CRON = "0 2 * * *"
+
+#: The demo's data home, relative to the working directory.
+DEMO_HOME = "corrugation-demo"
+
+
+def add_commands(sub, home_arguments, date_type):
+    """Register the flow commands on the CLI's subparsers."""
+
+    def runner_arguments(parser):
+        parser.add_argument("--runner", choices=("threads", "dask"), default="threads",
+                            help="task runner for the frame analysis: threads on this"
+                                 " machine (default; the detector's process pool uses"
+                                 " every core) or a Dask cluster")
+        parser.add_argument("--dask-address", metavar="ADDRESS",
+                            help="scheduler of an existing Dask cluster (with --runner"
+                                 " dask; default: a local cluster of 2 workers)")
+        parser.add_argument("--reports", metavar="DIR",
+                            help="reports folder (default HOME/reports)")
+
+    nig = sub.add_parser("nightly", help="run the nightly flow once",
+                         description="Take in the drop folders' new files, analyse the "
+                         "day's frames, evaluate the conditions, assess the risk and "
+                         "write the report, for one local date (default: yesterday in "
+                         "each site's time zone).")
+    nig.add_argument("--site", help="the site (default: every site with a drop folder)")
+    nig.add_argument("--date", type=date_type, help="local date YYYY-MM-DD")
+    nig.add_argument("--force", action="store_true",
+                     help="recompute a night the run log has as complete")
+    nig.add_argument("--json", action="store_true", help="print JSON")
+    runner_arguments(nig)
+    home_arguments(nig)
+    nig.set_defaults(handler=cmd_nightly)
+
+    bak = sub.add_parser("backfill", help="run the nightly flow over a date range",
+                         description="The nightly flow for each local date from --start "
+                         "to --end, skipping nights already complete unless --force.")
+    bak.add_argument("--site", required=True)
+    bak.add_argument("--start", required=True, type=date_type)
+    bak.add_argument("--end", required=True, type=date_type)
+    bak.add_argument("--force", action="store_true")
+    bak.add_argument("--json", action="store_true", help="print JSON")
+    runner_arguments(bak)
+    home_arguments(bak)
+    bak.set_defaults(handler=cmd_backfill)
+
+    srv = sub.add_parser("serve", help="serve the nightly deployments on their schedule",
+                         description="Serve one nightly deployment per site, run by cron "
+                         "in the site's time zone (default 02:00); the schedules stay "
+                         "active when this stops. docs/OPERATIONS.md: systemd and a "
+                         "standalone Prefect server.")
+    srv.add_argument("--site", action="append",
+                     help="a site to serve (repeatable; default every site)")
+    srv.add_argument("--cron", default=DEFAULT_CRON,
+                     help=f"cron schedule in each site's time zone (default {DEFAULT_CRON!r})")
+    srv.add_argument("--reports", metavar="DIR", help="reports folder (default HOME/reports)")
+    home_arguments(srv)
+    srv.set_defaults(handler=cmd_serve)
+
+    dem = sub.add_parser("demo", help="generate the sample season and run it end to end",
+                         description="Generate the embedded sample season (a Sapporo-like"
+                         " fortnight at the toll gate: weather, traffic, two cameras), "
+                         "ingest it through the drop folders, run the nightly flow for "
+                         "each day and print where the reports and the history are.")
+    dem.add_argument("--home", metavar="DIR", default=DEMO_HOME,
+                     help=f"the demo's data home (default ./{DEMO_HOME}; not your own "
+                          "data home, which the demo leaves alone)")
+    dem.add_argument("--db", metavar="PATH",
+                     help="history database (default HOME/history.duckdb)")
+    dem.set_defaults(handler=cmd_demo)
+
+
+def _sites_to_run(home, site_id):
+    known = sites.list_sites(home)
+    if site_id:
+        return [sites.get_site(home, site_id)]
+    chosen = [s for s in known.values() if (home / "drop" / s.id).is_dir()]
+    if not chosen:
+        raise UserError(f"no site has a drop folder under {home / 'drop'}: give --site")
+    return chosen
+
+
+@contextlib.contextmanager
+def _dask_address(args):
+    """The Dask scheduler to use (None for threads), a local cluster started if asked."""
+    if args.runner != "dask":
+        yield None
+        return
+    if args.dask_address:
+        yield args.dask_address
+        return
+    from distributed import LocalCluster
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        yield cluster.scheduler_address
+
+
+def cmd_nightly(args):
+    home, db = _paths(args)
+    prefect_environment(home)
+    from corrugation.flows import nightly as flows
+    chosen = _sites_to_run(home, args.site)
+    summaries = []
+    with _dask_address(args) as address:
+        for site in chosen:
+            day = args.date or _yesterday(site)
+            summaries.append(_run_night(flows, site.id, day, home, db, args, address))
+    if args.json:
+        print(json.dumps(summaries, indent=2))
+    else:
+        for summary in summaries:
+            _print_night(summary)
+    return 0 if all(s["complete"] for s in summaries) else 1
+
+
+def _yesterday(site):
+    from corrugation.pipeline import nightly as night
+    return night.yesterday(site.timezone)
+
+
+def _run_night(flows, site_id, day, home, db, args, address):
+    from corrugation.pipeline.nightly import NightBusy
+    night_flow = flows.nightly if address is None else flows.nightly.with_options(
+        task_runner=flows.dask_runner(address))
+    try:
+        return night_flow(site_id, day.isoformat(), home=str(home), db=str(db),
+                          reports=args.reports, force=args.force,
+                          in_process=address is not None)
+    except NightBusy as exc:
+        raise UserError(str(exc))
+
+
+def _print_night(summary):
+    state = ("skipped (already complete; --force recomputes)" if summary["skipped"]
+             else "complete" if summary["complete"] else "incomplete")
+    print(f"{summary['site']} {summary['date']}: {state}")
+    if summary["skipped"]:
+        return
+    for camera, counts in summary["frames"].items():
+        print(f"  camera {camera}: {counts['frames']} frames, {counts['unusable']} unusable")
+    triggered = {None: "not evaluated", True: "triggered", False: "not triggered"}
+    print(f"  conditions: {triggered[summary['triggered']]}; risk: "
+          f"{summary['risk_level'] or 'not assessed'}")
+    for item in summary["missing"]:
+        print(f"  missing: {item}")
+    if summary["report"]:
+        print(f"  report: {summary['report']}")
+
+
+def cmd_backfill(args):
+    home, db = _paths(args)
+    if args.start > args.end:
+        raise UserError(f"--start {args.start.isoformat()} is after --end "
+                        f"{args.end.isoformat()}")
+    sites.get_site(home, args.site)
+    prefect_environment(home)
+    from corrugation.flows import nightly as flows
+    from corrugation.pipeline.nightly import NightBusy
+    with _dask_address(args) as address:
+        try:
+            summaries = flows.backfill(args.site, args.start.isoformat(),
+                                       args.end.isoformat(), home=str(home), db=str(db),
+                                       reports=args.reports, force=args.force,
+                                       dask_address=address)
+        except NightBusy as exc:
+            raise UserError(str(exc))
+    if args.json:
+        print(json.dumps(summaries, indent=2))
+    else:
+        done = sum(s["complete"] and not s["skipped"] for s in summaries)
+        skipped = sum(s["skipped"] for s in summaries)
+        print(f"{args.site}: {len(summaries)} nights, {done} computed, {skipped} skipped"
+              f" (already complete), {len(summaries) - done - skipped} incomplete")
+        for summary in summaries:
+            if not summary["complete"]:
+                _print_night(summary)
+    return 0 if all(s["complete"] for s in summaries) else 1
+
+
+def cmd_serve(args):
+    home, db = _paths(args)
+    prefect_environment(home)
+    from corrugation.flows import nightly as flows
+    chosen = ([sites.get_site(home, s) for s in args.site] if args.site
+              else list(sites.list_sites(home).values()))
+    deployments = flows.deployments(chosen, cron=args.cron, home=home, db=db,
+                                    reports=args.reports)
+    for site, deployment in zip(chosen, deployments):
+        print(f"serving {deployment.name}: {args.cron!r} in {site.timezone}")
+    flows.serve_deployments(deployments)
+    return 0
+
+
+def cmd_demo(args):
+    home, db = _paths(args)
+    prefect_environment(home)
+    from corrugation import demo
+    return demo.run_demo(home, db, out=sys.stdout)
+
+
+def _paths(args):
+    return paths.data_home(args.home), paths.database_path(args.db, paths.data_home(args.home))
+
+
+
+def UserError(message):
+    """The CLI's one-line error (imported late: the CLI imports this module)."""
+    from corrugation.cli import UserError as error
+    return error(message)

@@ -1,0 +1,286 @@
+"""The nightly flow, the backfill flow and their served deployments.
+
+``nightly(site_id, date)`` takes in what arrived in the site's drop folders
+(:mod:`corrugation.pipeline.nightly`), analyses the day's frames, evaluates the
+conditions, simulates the risk of a triggered day, writes the report and logs the
+night. Every step is a plain pipeline function; this module only orders them,
+retries what can fail transiently, and keeps one failing source from losing the
+rest of the night:
+
+* ingest (weather, traffic, each camera's day folder): one task per source, one
+  after the other (DuckDB has one writer); a source that fails after its retries
+  is named in the report's "missing" list and the night goes on;
+* frame analysis: one task per camera and local hour (a batch, not a task per
+  frame), run concurrently on the task runner; the tasks read files and return
+  results, they do not write, so a Dask cluster can run them;
+* each camera's day, the conditions, the risk and the report are written by the
+  flow's own process, in that order.
+
+Idempotency: the frames' ``analysed_at`` is the night's nominal run time
+(:func:`~corrugation.pipeline.nightly.nominal_run_time`), ingest runs are keyed by
+content, and every result table replaces the day's rows, so a rerun of a date
+leaves the same database content and writes the same report.
+
+Import this module after :func:`corrugation.flows.prefect_environment`.
+"""
+
+import datetime
+import pathlib
+import sys
+
+from prefect import flow, task
+from prefect.artifacts import create_markdown_artifact
+from prefect.cache_policies import NO_CACHE
+
+from corrugation.pipeline import nightly as night
+from corrugation.pipeline import paths, sites
+from corrugation.pipeline.store import StoreError
+
+#: Retries of a task that may fail transiently (a locked database, a file being
+#: written), and the pause before each [s].
+RETRIES = 2
+RETRY_DELAY_S = 2.0
+
+
+def _site(home, site_id):
+    return sites.get_site(pathlib.Path(home), site_id)
+
+
+@task(retries=RETRIES, retry_delay_seconds=RETRY_DELAY_S, cache_policy=NO_CACHE,
+      task_run_name="ingest {kind} {label}")
+def ingest_source(home, db, site_id, kind, files, label, camera_id=None):
+    """Ingest a source's files (photos: one folder); their reports as dicts."""
+    from corrugation.pipeline.ingest.load import ingest_path
+    site_map = sites.list_sites(pathlib.Path(home))
+    site = site_map[site_id]
+    reports = []
+    for path in files:
+        report = ingest_path(pathlib.Path(db), kind, path, site, site_map,
+                             camera_id=camera_id)
+        reports.append(report.to_dict())
+    return reports
+
+
+@task(cache_policy=NO_CACHE, task_run_name="analyse {camera_id} {label}")
+def analyze_frames(home, site_id, camera_id, frame_paths, label, in_process=False):
+    """Ripple analysis of a batch of frames (read only: no database)."""
+    from corrugation.pipeline.vision import detect
+    calibration = _site(home, site_id).calibrations.get(camera_id)
+    if in_process:  # a Dask worker: its own processes are the parallelism
+        return [detect.analyze_path(p, calibration) for p in frame_paths]
+    return detect.analyze_paths(frame_paths, calibration)
+
+
+@flow(name="corrugation-nightly")
+def nightly(site_id: str, date: str | None = None, home: str | None = None,
+            db: str | None = None, reports: str | None = None, force: bool = False,
+            in_process: bool = False) -> dict:
+    """One site's night: ingest, frames, conditions, risk, report, log.
+
+    Parameters
+    ----------
+    site_id : str
+        The site.
+    date : str, optional
+        Its local date (``YYYY-MM-DD``); default yesterday at the site.
+    home, db, reports : str, optional
+        Data home, history database, reports folder; defaults as the CLI's
+        (``HOME/reports`` for the reports).
+    force : bool
+        Recompute a night the log says is complete.
+    in_process : bool
+        Analyse frames inside the task (on a Dask worker) rather than on the
+        process pool.
+
+    Returns
+    -------
+    dict
+        ``site``, ``date``, ``skipped``, ``complete``, ``missing``, ``triggered``,
+        ``risk_level``, ``report`` (the HTML path) and ``frames`` per camera.
+    """
+    home = paths.data_home(home)
+    db = paths.database_path(db, home)
+    reports = pathlib.Path(reports) if reports else home / "reports"
+    site = _site(home, site_id)
+    day = (datetime.date.fromisoformat(date) if date
+           else night.yesterday(site.timezone))
+    summary = {"site": site.id, "date": day.isoformat(), "skipped": False,
+               "complete": False, "missing": [], "triggered": None, "risk_level": None,
+               "report": None, "frames": {}}
+    with night.night_lock(home, site.id, day):
+        if not force and night.night_complete(db, site.id, day):
+            summary.update(skipped=True, complete=True)
+            return summary
+        missing = summary["missing"]
+        folders = night.drop_folders(home, site, _drop_config(site))
+        _ingest_all(home, db, site, day, folders, missing)
+        _frames_all(home, db, site, day, missing, in_process, summary)
+        triggered, level = _conditions_and_risk(db, site, day, missing)
+        summary.update(triggered=triggered, risk_level=level)
+        report = _report(db, site, day, reports, missing)
+        summary["report"] = report
+        summary["complete"] = not missing
+        night.record_night(db, site.id, day, complete=not missing, missing=missing,
+                           triggered=triggered, risk_level=level, report_path=report)
+    return summary
+
+
+def _drop_config(site):
+    """The site file's ``[drop]`` table (empty when it has none)."""
+    import tomllib
+    try:
+        with open(site.path, "rb") as handle:
+            return tomllib.load(handle).get("drop", {})
+    except (OSError, tomllib.TOMLDecodeError):
+        return {}
+
+
+def _ingest_all(home, db, site, day, folders, missing):
+    """Ingest the weather, traffic and camera drops; failures go to ``missing``."""
+    sources = []
+    for kind, folder in (("weather", folders.weather), ("traffic", folders.traffic)):
+        files, notes = night.files_in(folder)
+        missing.extend(notes)
+        sources.append((kind, files, kind, None))
+    for camera, folder in folders.cameras.items():
+        day_folder = night.camera_day_folder(folder, day)
+        if day_folder.is_dir():
+            sources.append(("photos", [day_folder], camera, camera))
+    for kind, files, label, camera in sources:
+        try:
+            reports = ingest_source(str(home), str(db), site.id, kind, files, label,
+                                    camera_id=camera)
+        except (StoreError, OSError) as exc:
+            missing.append(f"{label}: not ingested ({exc})")
+            continue
+        for report in reports:
+            if report["error"]:
+                missing.append(f"{label}: {report['error']}")
+
+
+def _frames_all(home, db, site, day, missing, in_process, summary):
+    """Analyse each camera's day in hourly batches and store its timeline."""
+    from corrugation.pipeline.vision import timeline
+    stamp = night.nominal_run_time(day, site.timezone)
+    for camera in site.cameras:
+        try:
+            frame_paths = timeline.day_frames(db, site.id, camera, day,
+                                              timezone=site.timezone)
+        except StoreError as exc:
+            missing.append(f"camera {camera}: {exc}")
+            continue
+        batches = _hourly_batches(frame_paths)
+        futures = [analyze_frames.submit(str(home), site.id, camera, batch, label,
+                                         in_process=in_process)
+                   for label, batch in batches]
+        try:
+            results = [r for future in futures for r in future.result()]
+            timeline.analyze_camera_day(
+                db, site.id, camera, day, timezone=site.timezone,
+                calibration=site.calibrations.get(camera), now=stamp, results=results)
+        except Exception as exc:  # one camera's failure must not lose the night
+            missing.append(f"camera {camera}: not analysed ({type(exc).__name__}: {exc})")
+            continue
+        unusable = sum(not r["frame_ok"] for r in results)
+        summary["frames"][camera] = {"frames": len(results), "unusable": unusable}
+        if not results:
+            missing.append(f"camera {camera}: no frames for {day.isoformat()}")
+
+
+def _hourly_batches(frame_paths):
+    """(label, paths) per run of :data:`BATCH_FRAMES` frames (about a camera-hour)."""
+    return [(f"frames {i + 1}-{min(i + BATCH_FRAMES, len(frame_paths))}",
+             frame_paths[i:i + BATCH_FRAMES])
+            for i in range(0, len(frame_paths), BATCH_FRAMES)]
+
+
+#: Frames per analysis task: an hour of a camera at one frame per minute.
+BATCH_FRAMES = 60
+
+
+def _conditions_and_risk(db, site, day, missing):
+    """Evaluate the date's conditions and its risk: (triggered, risk level)."""
+    from corrugation.pipeline import conditions, risk
+    try:
+        result = conditions.evaluate_site(db, site, day, day)[0]
+    except (StoreError, ValueError) as exc:
+        missing.append(f"conditions: not evaluated ({exc})")
+        return None, None
+    try:
+        assessed = risk.assess_day(db, site, day)
+    except (StoreError, ValueError) as exc:
+        missing.append(f"risk: not assessed ({exc})")
+        return result["triggered"], None
+    return result["triggered"], assessed["risk_level"]
+
+
+def _report(db, site, day, reports, missing):
+    """Write the day's report and the season page; publish the Markdown summary."""
+    from corrugation.pipeline import report
+    written = report.write_day_report(db, site, day, out_dir=reports, missing=missing)
+    report.write_season_page(db, site, out_dir=reports)
+    create_markdown_artifact(markdown=written["markdown_text"],
+                             key=report.artifact_key(site.id),
+                             description=f"corrugation risk, {site.name}, {day.isoformat()}")
+    return str(written["html"])
+
+
+def dask_runner(address):
+    """Prefect's Dask task runner on the cluster whose scheduler is at ``address``."""
+    from prefect_dask import DaskTaskRunner
+    return DaskTaskRunner(address=address)
+
+
+@flow(name="corrugation-backfill")
+def backfill(site_id: str, start: str, end: str, home: str | None = None,
+             db: str | None = None, reports: str | None = None, force: bool = False,
+             dask_address: str | None = None) -> list:
+    """:func:`nightly` for each date from ``start`` to ``end`` (inclusive).
+
+    Days the log has as complete are skipped unless ``force``. A progress bar goes
+    to standard error. With ``dask_address`` every night's frame analysis runs on
+    that Dask cluster. Returns the nights' summaries.
+    """
+    first, last = datetime.date.fromisoformat(start), datetime.date.fromisoformat(end)
+    if first > last:
+        raise ValueError(f"start {start} is after end {end}")
+    days = [first + datetime.timedelta(days=i) for i in range((last - first).days + 1)]
+    night_flow = (nightly if dask_address is None
+                  else nightly.with_options(task_runner=dask_runner(dask_address)))
+    summaries = []
+    for index, day in enumerate(days):
+        _progress_bar(index, len(days), f"{site_id} {day.isoformat()}")
+        summaries.append(night_flow(site_id, day.isoformat(), home=home, db=db,
+                                    reports=reports, force=force,
+                                    in_process=dask_address is not None))
+    _progress_bar(len(days), len(days), "done")
+    return summaries
+
+
+def _progress_bar(done, total, label, width=30):
+    filled = round(width * done / max(total, 1))
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<32}")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def deployments(chosen_sites, *, cron, home, db, reports=None):
+    """One nightly deployment per site, on ``cron`` in the site's own time zone.
+
+    The flow's ``date`` is left out, so each scheduled run takes yesterday at the
+    site.
+    """
+    from prefect.schedules import Cron
+    return [nightly.to_deployment(
+        name=f"nightly-{site.id}", schedule=Cron(cron, timezone=site.timezone),
+        parameters={"site_id": site.id, "home": str(home), "db": str(db),
+                    "reports": None if reports is None else str(reports)},
+        description=f"corrugation nightly run of {site.name}",
+        tags=["corrugation", site.id]) for site in chosen_sites]
+
+
+def serve_deployments(served):
+    """Serve the deployments until interrupted; their schedules stay active after."""
+    from prefect import serve
+    serve(*served, pause_on_shutdown=False)

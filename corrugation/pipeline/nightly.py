@@ -1,0 +1,197 @@
+"""The night's bookkeeping: drop folders, the run lock, the run log.
+
+The nightly flow (``corrugation.flows.nightly``) only orchestrates; what it needs
+besides the pipeline's steps lives here, as plain functions:
+
+* **Drop folders.** Where the field's files arrive, per site under the data home:
+  ``HOME/drop/<site>/weather/`` and ``HOME/drop/<site>/traffic/`` (any files,
+  ingested by format detection) and ``HOME/drop/<site>/cameras/<camera>/`` (the
+  camera's frames, in a ``YYYY-MM-DD`` folder per local day or flat). A site
+  config may name other folders in ``[drop]`` (``weather``, ``traffic`` and a
+  ``[drop.cameras]`` table; relative paths are relative to the data home).
+  Files are taken only from inside their folder: a symbolic link that leads out
+  of it is skipped with a note, so a drop folder cannot make the night read
+  files elsewhere.
+* **The run lock.** One nightly run per site and date at a time: a second is
+  refused at once with a clear message (:class:`NightBusy`) instead of racing the
+  first for the database.
+* **The run log** (table ``nightly_runs``, view ``nightly_runs``): per site and
+  date, whether the night completed and what was missing. Its content depends only
+  on the inputs, so a rerun leaves it unchanged.
+"""
+
+import contextlib
+import dataclasses
+import datetime
+import fcntl
+import os
+import pathlib
+
+from corrugation.pipeline import store
+
+#: Local time of the nightly run [h]: 02:00, after the day's last frames and the
+#: weather service's hourly file for midnight.
+NIGHTLY_HOUR = 2
+
+
+class NightBusy(RuntimeError):
+    """Another nightly run of the same site and date holds the lock."""
+
+
+@dataclasses.dataclass(frozen=True)
+class DropFolders:
+    """A site's drop folders (see the module docstring)."""
+
+    weather: pathlib.Path
+    traffic: pathlib.Path
+    cameras: dict
+
+
+def drop_folders(home, site, config=None):
+    """The site's drop folders.
+
+    Parameters
+    ----------
+    home : pathlib.Path
+        The data home.
+    site : sites.Site
+        The site (its cameras).
+    config : dict, optional
+        The site file's ``[drop]`` table, if any.
+
+    Returns
+    -------
+    DropFolders
+    """
+    home = pathlib.Path(home)
+    config = config or {}
+    base = home / "drop" / site.id
+
+    def folder(value, default):
+        path = pathlib.Path(value) if value else default
+        return path if path.is_absolute() else home / path
+
+    cameras = config.get("cameras", {})
+    return DropFolders(
+        weather=folder(config.get("weather"), base / "weather"),
+        traffic=folder(config.get("traffic"), base / "traffic"),
+        cameras={camera: folder(cameras.get(camera), base / "cameras" / camera)
+                 for camera in site.cameras})
+
+
+def files_in(folder):
+    """The regular files inside ``folder`` (recursively), sorted, and skip notes.
+
+    A file (or folder) reached through a symbolic link that resolves outside
+    ``folder`` is not returned; a note says so. Hidden files (a leading ``.``, as
+    partial uploads often are) are left for a later night.
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        A drop folder; absent is empty.
+
+    Returns
+    -------
+    tuple
+        (list of pathlib.Path, list of str).
+    """
+    folder = pathlib.Path(folder)
+    if not folder.is_dir():
+        return [], []
+    root = folder.resolve()
+    files, notes = [], []
+    # os.walk does not descend into linked folders; linked files are checked here.
+    for parent, folders, names in os.walk(folder, followlinks=False):
+        parent = pathlib.Path(parent)
+        folders[:] = sorted(f for f in folders if not f.startswith("."))
+        for name in folders:
+            if (parent / name).is_symlink():
+                notes.append(f"{parent / name}: a linked folder, not followed")
+        for name in sorted(names):
+            path = parent / name
+            if name.startswith("."):
+                continue
+            if path.is_symlink() and not path.resolve().is_relative_to(root):
+                notes.append(f"{path}: a link out of the drop folder {folder}, skipped")
+            elif path.is_file():
+                files.append(path)
+    return sorted(files), notes
+
+
+def camera_day_folder(folder, day):
+    """The folder of a camera's frames of one local day: ``folder/YYYY-MM-DD`` when
+    the camera files by day, else the whole camera folder."""
+    dated = pathlib.Path(folder) / day.isoformat()
+    return dated if dated.is_dir() else pathlib.Path(folder)
+
+
+def nominal_run_time(day, timezone):
+    """The instant of the date's nightly run: :data:`NIGHTLY_HOUR` the next local day.
+
+    Results stamped with it (``analysed_at``) are the same on every rerun, so a
+    rerun leaves the history's content unchanged.
+    """
+    import zoneinfo
+    zone = zoneinfo.ZoneInfo(timezone) if isinstance(timezone, str) else timezone
+    return datetime.datetime.combine(day + datetime.timedelta(days=1),
+                                     datetime.time(NIGHTLY_HOUR), tzinfo=zone)
+
+
+def yesterday(timezone, now=None):
+    """The local date before today at the site."""
+    import zoneinfo
+    zone = zoneinfo.ZoneInfo(timezone) if isinstance(timezone, str) else timezone
+    now = now or datetime.datetime.now(datetime.timezone.utc)
+    return now.astimezone(zone).date() - datetime.timedelta(days=1)
+
+
+@contextlib.contextmanager
+def night_lock(home, site_id, day):
+    """Hold the lock of one site's night, or raise :class:`NightBusy` at once."""
+    folder = pathlib.Path(home) / "locks"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"nightly-{site_id}-{day.isoformat()}.lock"
+    handle = open(path, "a+")
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise NightBusy(f"a nightly run of {site_id} for {day.isoformat()} is already"
+                            f" running (lock {path}); wait for it to finish") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"{os.getpid()}\n")
+        handle.flush()
+        yield path
+    finally:
+        handle.close()
+
+
+def night_complete(db_path, site_id, day):
+    """Whether the log has a completed night for the site and date."""
+    db_path = pathlib.Path(db_path)
+    if not db_path.is_file():
+        return False
+    with store.reader(db_path) as con:
+        tables = {row[0] for row in con.execute(
+            "SELECT table_name FROM information_schema.tables").fetchall()}
+        if "nightly_run_results" not in tables:
+            return False
+        row = con.execute("SELECT complete FROM nightly_run_results WHERE site_id = ? AND "
+                          "local_date = ?", [site_id, day]).fetchone()
+    return bool(row and row[0])
+
+
+def record_night(db_path, site_id, day, *, complete, missing, triggered, risk_level,
+                 report_path):
+    """Replace the site-date's row of the run log (``nightly_runs``)."""
+    with store.writer(db_path) as con:
+        with store.transaction(con):
+            con.execute("DELETE FROM nightly_run_results WHERE site_id = ? AND "
+                        "local_date = ?", [site_id, day])
+            con.execute("INSERT INTO nightly_run_results (site_id, local_date, complete, "
+                        "missing, triggered, risk_level, report_path) VALUES "
+                        "(?, ?, ?, ?::VARCHAR[], ?, ?, ?)",
+                        [site_id, day, complete, list(missing), triggered, risk_level,
+                         None if report_path is None else str(report_path)])
