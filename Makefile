@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test bench bench-simulator bench-ingest bench-detector bench-road clean
+.PHONY: demo test bench bench-simulator bench-ingest bench-detector bench-road bench-nightly clean
 
 $(BIN)/corrugation: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -12,12 +12,12 @@ $(BIN)/corrugation: pyproject.toml
 	touch $@
 
 demo: $(BIN)/corrugation
-	$(BIN)/corrugation reproduce
+	$(BIN)/corrugation demo --home reports/demo
 
 test: $(BIN)/corrugation
 	$(BIN)/python -m pytest -q
 
-bench: bench-simulator bench-ingest bench-detector bench-road
+bench: bench-simulator bench-ingest bench-detector bench-road bench-nightly
 
 bench-simulator: $(BIN)/corrugation
 	$(BIN)/python benchmarks/bench_simulator.py
@@ -30,6 +30,9 @@ bench-detector: $(BIN)/corrugation
 
 bench-road: $(BIN)/corrugation
 	$(BIN)/python benchmarks/bench_road.py
+
+bench-nightly: $(BIN)/corrugation
+	$(BIN)/python benchmarks/bench_nightly.py
 
 clean:
 	rm -rf $(VENV) reports/*.png

@@ -70,13 +70,26 @@ Each is something a ripple detector must not mistake for ripples, or must see th
 Everything is deterministic: the snow surface, banks, tracks and treeline come from
 ``snow_texture_seed`` (so a fixed camera sees the same road all day), vehicles,
 flakes and noise from ``seed``. Rendering is vectorised numpy and OpenCV.
+
+Speed
+-----
+A time-lapse camera renders many frames of one fixed scene, so what does not change
+between its frames is computed once and cached (a few cameras at a time, as
+read-only arrays): the camera's view of the fixed scene (:func:`camera_view`: pixel
+rays, sky, treeline, distances, the mipmap plan) and its snow surface
+(:func:`snow_surface`: relief, albedo, tracks, paint). The per-texel and per-pixel
+arithmetic of a frame runs in a few compiled kernels (numba, float32, no fast-math)
+that evaluate the NumPy formulas in the same order, so a frame is byte-identical to
+the uncached NumPy rendering, whatever was rendered before it.
 """
 
 import dataclasses
+import functools
 import math
 import statistics
 
 import cv2
+import numba
 import numpy as np
 
 # --- Geometry --------------------------------------------------------------------
@@ -296,6 +309,22 @@ FLAKE_WIND_SLANT = 0.15
 # --- Random streams -------------------------------------------------------------------
 # Independent generators, so that turning one feature on leaves the others unchanged.
 STREAM_TEXTURE, STREAM_VEHICLES, STREAM_FLAKES, STREAM_NOISE, STREAM_DAY = range(5)
+
+# --- Caches of a fixed camera ----------------------------------------------------------
+#: Cameras (and snow surfaces) whose fixed parts are kept [-]: a site has a few
+#: cameras; each entry holds some tens of MB of arrays.
+CACHE_SIZE = 4
+#: SceneSpec fields that fix what a camera sees of the fixed scene: the pixel rays,
+#: the rendered stretch, the treeline and the mipmap plan (:func:`camera_view`).
+VIEW_FIELDS = ("image_width_px", "image_height_px", "camera_height_m",
+               "camera_pitch_deg", "camera_yaw_deg", "horizontal_fov_deg",
+               "camera_offset_m", "visible_road_length_m", "road_width_m",
+               "snow_texture_seed")
+#: SceneSpec fields that, with the rendered stretch, fix the snow surface: relief,
+#: albedo, tire tracks and markings (:func:`snow_surface`).
+SURFACE_FIELDS = ("road_width_m", "snow_texture_seed", "snow_roughness",
+                  "tire_track_count", "tire_track_width_m", "tire_track_darkness",
+                  "lane_markings")
 
 # --- A day ---------------------------------------------------------------------------
 #: Mean number of vehicles in a frame of :func:`render_day` [-].
@@ -517,6 +546,96 @@ class _Vehicle:
     height_m: float
     clearance_m: float
     albedo_bgr: tuple
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Surface:
+    """The fixed snow surface of a camera's rendered stretch (read-only arrays)."""
+
+    shape: tuple                # texture (rows, columns)
+    to_texel: np.ndarray        # 3x3 map from road metres to texels
+    x_m: np.ndarray             # texel x (1xC) [m]
+    y_m: np.ndarray             # texel y (Rx1) [m]
+    edges_m: tuple              # left and right road-edge x per row (Rx1) [m]
+    height_m: np.ndarray        # relief without ripples (RxC) [m]
+    albedo: np.ndarray          # albedo without ripples or paint (RxC) [-]
+    paint: np.ndarray | None    # paint coverage of the markings (RxC) [-], or None
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _MipLevel:
+    """One mipmap level's share of the frame for a fixed camera."""
+
+    level: int                  # halvings of the texture along y [-]
+    window: tuple               # (rows, columns) slices of the frame it covers
+    size: tuple                 # (width, height) of the window [px]
+    texel_to_window: np.ndarray  # 3x3 homography, level texel to window pixel
+    weight: np.ndarray          # HxWx1 float32 weight of the level in the window [-]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _SkyRays:
+    """Rays through the sky pixels of a fixed camera (1-D float32, read-only)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    norm: np.ndarray            # ray lengths [-]
+    zenith_share: np.ndarray    # Nx1 weight of the zenith colour [-]
+    horizon_share: np.ndarray   # Nx1 weight of the horizon colour [-]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _View:
+    """What a fixed camera sees of the fixed scene (read-only arrays)."""
+
+    stretch: tuple              # rendered road (start, end) [m]
+    distance_m: np.ndarray      # HxW distance to the ground or trees (0: sky) [m]
+    sky_index: np.ndarray       # flat indices of the sky pixels
+    sky_rays: _SkyRays          # their rays
+    tree_index: np.ndarray      # flat indices of the tree pixels
+    tree_albedo: np.ndarray     # Nx1 albedo of each tree pixel [-]
+    mip_plan: tuple             # of _MipLevel, see mip_plan
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Ripples:
+    """A frame's ripples as row and column factors (see :func:`ripple_factors`)."""
+
+    along: np.ndarray           # taper along the road (R) [-]; empty: no ripples
+    across: np.ndarray          # taper and crest-height variation across it (C) [-]
+    profile: np.ndarray         # crest profile (R) [-]
+    amplitude_m: np.float32     # height of the fundamental [m]
+    darkening: np.float32       # trough darkening at full envelope [-]
+    trough_rows: np.ndarray     # 1 - profile / (1 + skew) (R) [-]
+
+
+#: Empty arrays: the lighting kernel's "none" for optional fields and rows.
+_NO_FIELD = np.zeros((0, 0), np.float32)
+_NO_ROW = np.zeros(0, np.float32)
+_NO_RIPPLES = _Ripples(along=_NO_ROW, across=_NO_ROW, profile=_NO_ROW,
+                       amplitude_m=np.float32(0), darkening=np.float32(0),
+                       trough_rows=_NO_ROW)
+#: The paint's albedo as the kernel takes it.
+_PAINT_ALBEDO_BGR = np.array(PAINT_ALBEDO_BGR, np.float32)
+#: No sensor noise, for the quantising kernel.
+_NO_BYTES = np.zeros(0, np.uint8)
+
+
+#: Compiled kernels: cached on disk, no GIL, NumPy's division semantics. They use
+#: float32 arithmetic only (no fast-math), so they give NumPy's bits exactly.
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+def _only(spec, fields):
+    """The spec with every field but ``fields`` at its default: a cache key."""
+    return SceneSpec(**{name: getattr(spec, name) for name in fields})
+
+
+def _frozen(array):
+    """``array`` itself, made read-only (it is shared through a cache)."""
+    array.setflags(write=False)
+    return array
 
 
 # === Light =====================================================================
@@ -887,8 +1006,13 @@ def wheel_path_positions_m(spec):
     return paths[:spec.tire_track_count]
 
 
-def ripple_pattern(spec, x_m, y_m, rng):
-    """Ripple height and trough darkening on the texture grid.
+def ripple_factors(spec, x_m, y_m, rng):
+    """The ripples' height and trough darkening as products of row and column factors.
+
+    The crest profile varies along the road only, the envelope is a taper along it
+    times a taper and crest-height variation across it, so the RxC fields are
+    ``height = amplitude * (along * across) * profile`` and ``albedo = 1 - darkening
+    * (along * across) * trough_rows``, formed texel by texel in the lighting kernel.
 
     Parameters
     ----------
@@ -901,8 +1025,8 @@ def ripple_pattern(spec, x_m, y_m, rng):
 
     Returns
     -------
-    tuple of numpy.ndarray
-        Height [m] and albedo factor [-], both RxC float32.
+    _Ripples
+        See :class:`_Ripples`.
     """
     wavenumber = 2 * math.pi / spec.ripple_wavelength_m
     wander = RIPPLE_PHASE_WANDER_RAD * fractal_noise(
@@ -916,13 +1040,13 @@ def ripple_pattern(spec, x_m, y_m, rng):
               * (1 + RIPPLE_ACROSS_VARIATION * fractal_noise(
                   rng, (1, x_m.shape[1]), TEXTURE_PX_PER_M,
                   ((RIPPLE_ACROSS_SCALE_M, 1.0),))))
-    envelope = (along * across).astype(np.float32)
     # Slope amplitude of the fundamental is amplitude * wavenumber.
     amplitude = spec.ripple_contrast * RIPPLE_MAX_SLOPE / wavenumber
-    height = np.float32(amplitude) * envelope * profile
-    trough = np.float32(spec.ripple_contrast * RIPPLE_TROUGH_DARKENING / 2) * envelope
-    albedo = 1 - trough * (1 - profile / (1 + RIPPLE_SKEW))
-    return height, albedo
+    return _Ripples(
+        along=along[:, 0].astype(np.float32), across=across[0].astype(np.float32),
+        profile=profile[:, 0], amplitude_m=np.float32(amplitude),
+        darkening=np.float32(spec.ripple_contrast * RIPPLE_TROUGH_DARKENING / 2),
+        trough_rows=(1 - profile / (1 + RIPPLE_SKEW))[:, 0])
 
 
 def marking_paint(spec, x_m, y_m, rng):
@@ -999,7 +1123,7 @@ def _footprint_m(vehicle, margin_m=0.0):
                      [x - dx, y + dy]])
 
 
-def shadow_masks(spec, stretch, light, vehicles, edges_m, shape):
+def shadow_masks(spec, stretch, light, vehicles, shape):
     """Cast shadows and sky occlusion on the road texture.
 
     Parameters
@@ -1012,15 +1136,15 @@ def shadow_masks(spec, stretch, light, vehicles, edges_m, shape):
         Sun direction.
     vehicles : list of _Vehicle
         Vehicles on the road.
-    edges_m : tuple of numpy.ndarray
-        Left and right road-edge x for every texture row (Rx1) [m].
     shape : tuple of int
         Texture (rows, columns).
 
     Returns
     -------
-    tuple of numpy.ndarray
-        Shadow (1: no direct sun) and sky occlusion, RxC float32 [-].
+    tuple
+        Cast shadow of the pole and vehicles (1: no direct sun) and sky occlusion,
+        RxC float32 [-]; the occlusion is None without vehicles (it would be 0
+        everywhere). The banks' shadows are :func:`bank_shadow_bounds`.
     """
     # Drawn at MASK_PX_PER_M and upsampled: soft shadows need no finer grid.
     scale = MASK_PX_PER_M / TEXTURE_PX_PER_M
@@ -1058,23 +1182,25 @@ def shadow_masks(spec, stretch, light, vehicles, edges_m, shape):
         cv2.fillConvexPoly(occlusion, mask_vertices(
             _footprint_m(vehicle, VEHICLE_OCCLUSION_MARGIN_M)), 1.0, cv2.LINE_8,
             DRAW_SHIFT_BITS)
-    penumbra = PENUMBRA_M * MASK_PX_PER_M
-    shadow = cv2.GaussianBlur(shadow, (0, 0), penumbra)
-    occlusion = cv2.GaussianBlur(occlusion, (0, 0), VEHICLE_OCCLUSION_MARGIN_M
-                                 * MASK_PX_PER_M / 2)
     # Texel (c, r) lies at mask (c, r) * scale exactly.
     upsample = np.array([[scale, 0.0, 0.0], [0.0, scale, 0.0]])
     size = (shape[1], shape[0])
     flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
-    shadow = cv2.warpAffine(shadow, upsample, size, flags=flags,
-                            borderMode=cv2.BORDER_REPLICATE)
-    occlusion = cv2.warpAffine(occlusion, upsample, size, flags=flags,
-                               borderMode=cv2.BORDER_REPLICATE)
-    return np.maximum(shadow, bank_shadow(light, edges_m, shape)), occlusion
+
+    def to_texture(mask, blur_px):
+        return cv2.warpAffine(cv2.GaussianBlur(mask, (0, 0), blur_px), upsample, size,
+                              flags=flags, borderMode=cv2.BORDER_REPLICATE)
+
+    shadow = to_texture(shadow, PENUMBRA_M * MASK_PX_PER_M)
+    if vehicles:
+        occlusion = to_texture(occlusion, VEHICLE_OCCLUSION_MARGIN_M * MASK_PX_PER_M / 2)
+    else:
+        occlusion = None
+    return shadow, occlusion
 
 
-def bank_shadow(light, edges_m, shape):
-    """Shadow a low sun throws from a snowbank onto the road.
+def bank_shadow_bounds(light, edges_m):
+    """Where a low sun throws a snowbank's shadow onto the road, row by row.
 
     A bank is a ridge along the road, so its shadow is found in the plane across the
     road: the lower slope and the road up to the farthest reach of any point of the
@@ -1086,19 +1212,17 @@ def bank_shadow(light, edges_m, shape):
         Sun direction.
     edges_m : tuple of numpy.ndarray
         Left and right road-edge x (bank toes) for every texture row (Rx1) [m].
-    shape : tuple of int
-        Texture (rows, columns).
 
     Returns
     -------
-    numpy.ndarray
-        RxC float32 shadow [-], 0 or 1.
+    tuple of numpy.ndarray
+        Per row (R), the x [m] after which and before which (both exclusive) the
+        road lies in the bank's shadow; an empty interval when the sun is down.
     """
     sun = light.sun_direction
-    shadow = np.zeros(shape, np.float32)
     if sun[2] <= 0:
-        return shadow
-    x_m = _texel_x_m(shape)
+        empty = np.zeros(edges_m[0].shape[0], np.float32)
+        return empty, empty
     cotangent = abs(sun[0]) / sun[2]   # of the sun's elevation across the road
     # The point of the bank profile (at fraction `rise` up the slope) whose shadow
     # reaches farthest past the toe: everything between it and that reach is shaded.
@@ -1108,10 +1232,8 @@ def bank_shadow(light, edges_m, shape):
     reach = float(reach_by_point[occluder])
     back = float(rise[occluder]) * BANK_RISE_M
     if sun[0] < 0:   # sun on the left: the left bank shades the road
-        shadow[(x_m > edges_m[0] - back) & (x_m < edges_m[0] + reach)] = 1
-    else:
-        shadow[(x_m < edges_m[1] + back) & (x_m > edges_m[1] - reach)] = 1
-    return shadow
+        return (edges_m[0] - back)[:, 0], (edges_m[0] + reach)[:, 0]
+    return (edges_m[1] - reach)[:, 0], (edges_m[1] + back)[:, 0]
 
 
 def _texel_column(shape, x_m):
@@ -1125,25 +1247,32 @@ def _texel_x_m(shape):
     return np.linspace(-half, half, shape[1], dtype=np.float32)[None, :]
 
 
-def road_texture(spec, stretch, light, vehicles):
-    """The lit road surface in road coordinates.
+def snow_surface(spec, stretch):
+    """The fixed snow surface of a camera: relief, albedo, tire tracks and paint.
+
+    Everything here follows from ``snow_texture_seed``, ``snow_roughness``, the road
+    and track geometry and the rendered stretch, none of it from the frame's hour,
+    light, vehicles or ripples, so a fixed camera computes it once: the result is
+    cached (:data:`CACHE_SIZE` surfaces) and its arrays are read-only.
 
     Parameters
     ----------
     spec : SceneSpec
-        Road, snow, tracks, markings and ripples.
+        Uses :data:`SURFACE_FIELDS`.
     stretch : tuple of float
         Rendered road (start, end) [m].
-    light : _Light
-        The frame's light.
-    vehicles : list of _Vehicle
-        Vehicles, for their shadows and the sky light they block.
 
     Returns
     -------
-    tuple of numpy.ndarray
-        RxCx3 float32 linear BGR texture and the 3x3 map from road metres to texels.
+    _Surface
+        See :class:`_Surface`.
     """
+    return _snow_surface(_only(spec, SURFACE_FIELDS), tuple(stretch))
+
+
+@functools.lru_cache(maxsize=CACHE_SIZE)
+def _snow_surface(spec, stretch):
+    """:func:`snow_surface` on a spec reduced to :data:`SURFACE_FIELDS` (the key)."""
     shape, to_texel = _texture_frame(spec, stretch)
     rng = np.random.default_rng((spec.snow_texture_seed, STREAM_TEXTURE))
     x_m = _texel_x_m(shape)
@@ -1173,32 +1302,113 @@ def road_texture(spec, stretch, light, vehicles):
         offset = np.abs(x_m[:, columns] - centre - meander)
         albedo[:, columns] *= 1 - spec.tire_track_darkness * _smoothstep(
             (track_half - offset) / TRACK_EDGE_M)
-    if spec.ripple_wavelength_m and spec.ripple_contrast > 0:
-        # Own stream: ripples on or off leave the rest of the surface unchanged.
-        ripple_height, ripple_albedo = ripple_pattern(
-            spec, x_m, y_m, np.random.default_rng((spec.snow_texture_seed,
-                                                   STREAM_TEXTURE, 1)))
-        height += ripple_height
-        albedo *= ripple_albedo
-    slope_y, slope_x = np.gradient(height, 1 / TEXTURE_PX_PER_M)
-    sun = light.sun_direction.astype(np.float32)
-    cosine = ((sun[2] - sun[0] * slope_x - sun[1] * slope_y)
-              / np.sqrt(1 + slope_x * slope_x + slope_y * slope_y))
-    shadow, occlusion = shadow_masks(spec, stretch, light, vehicles, edges, shape)
-    direct = np.maximum(cosine, 0) * (1 - shadow)
-    skylit = 1 - VEHICLE_OCCLUSION * occlusion
     paint = None
     if spec.lane_markings:
-        paint = marking_paint(spec, x_m, y_m, np.random.default_rng(
-            (spec.snow_texture_seed, STREAM_TEXTURE, 2)))
-    channels = []
-    for c in range(3):
-        channel_albedo = albedo if paint is None else albedo + paint * (
-            PAINT_ALBEDO_BGR[c] - albedo)
-        channels.append(channel_albedo * (skylit * np.float32(light.sky_bgr[c])
-                                          + direct * np.float32(light.sun_bgr[c])))
-    colour = cv2.merge(channels)
-    return _uniform_border(colour), to_texel
+        paint = _frozen(marking_paint(spec, x_m, y_m, np.random.default_rng(
+            (spec.snow_texture_seed, STREAM_TEXTURE, 2))))
+    return _Surface(
+        shape=shape, to_texel=_readonly(to_texel), x_m=_frozen(x_m), y_m=_frozen(y_m),
+        edges_m=tuple(_frozen(edge) for edge in edges), height_m=_frozen(height),
+        albedo=_frozen(albedo), paint=paint)
+
+
+def road_texture(spec, stretch, light, vehicles):
+    """The lit road surface in road coordinates.
+
+    Parameters
+    ----------
+    spec : SceneSpec
+        Road, snow, tracks, markings and ripples.
+    stretch : tuple of float
+        Rendered road (start, end) [m].
+    light : _Light
+        The frame's light.
+    vehicles : list of _Vehicle
+        Vehicles, for their shadows and the sky light they block.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        RxCx3 float32 linear BGR texture and the 3x3 map from road metres to texels.
+    """
+    surface = snow_surface(spec, stretch)
+    shape = surface.shape
+    height = surface.height_m
+    ripples = _NO_RIPPLES
+    if spec.ripple_wavelength_m and spec.ripple_contrast > 0:
+        # Own stream: ripples on or off leave the rest of the surface unchanged.
+        ripples = ripple_factors(spec, surface.x_m, surface.y_m, np.random.default_rng(
+            (spec.snow_texture_seed, STREAM_TEXTURE, 1)))
+        height = np.empty(shape, np.float32)
+        _add_ripples(surface.height_m, ripples.along, ripples.across, ripples.profile,
+                     ripples.amplitude_m, height)
+    shadow, occlusion = shadow_masks(spec, stretch, light, vehicles, shape)
+    paint = _NO_FIELD if surface.paint is None else surface.paint
+    colour = np.empty(shape + (3,), np.float32)
+    _light_texels(
+        height, surface.albedo, ripples.along, ripples.across, ripples.darkening,
+        ripples.trough_rows, paint, _PAINT_ALBEDO_BGR, shadow, surface.x_m[0],
+        *bank_shadow_bounds(light, surface.edges_m),
+        _NO_FIELD if occlusion is None else occlusion,
+        light.sun_direction.astype(np.float32), light.sun_bgr.astype(np.float32),
+        light.sky_bgr.astype(np.float32), colour)
+    return _uniform_border(colour), surface.to_texel.copy()
+
+
+@_jit
+def _add_ripples(height, along, across, profile, amplitude, out):
+    """``out = height + amplitude * (along * across) * profile`` in float32."""
+    for r in range(height.shape[0]):
+        for c in range(height.shape[1]):
+            out[r, c] = height[r, c] + amplitude * (along[r] * across[c]) * profile[r]
+
+
+@_jit
+def _light_texels(height, albedo, along, across, darkening, trough_rows, paint,
+                  paint_bgr, shadow, x, bank_after, bank_before, occlusion, sun,
+                  sun_bgr, sky_bgr, out):
+    """Light the snow surface texel by texel, in float32 as the NumPy formulas would.
+
+    Slopes are ``numpy.gradient`` of ``height`` (central differences, one-sided at
+    the borders); the cosine of the sun on the surface normal, cut by cast and bank
+    shadows, gives the direct light, the sky light is cut under vehicles. Empty
+    ``along`` means no ripples, empty ``paint`` no markings, empty ``occlusion`` no
+    vehicles.
+    """
+    rows, columns = height.shape
+    step = np.float32(1 / TEXTURE_PX_PER_M)
+    double_step = np.float32(2 / TEXTURE_PX_PER_M)
+    rippled, painted, occluded = along.size > 0, paint.size > 0, occlusion.size > 0
+    slope_x = np.empty(columns, np.float32)
+    for r in range(rows):
+        above, below = max(r - 1, 0), min(r + 1, rows - 1)
+        dy = double_step if 0 < r < rows - 1 else step
+        slope_x[0] = (height[r, 1] - height[r, 0]) / step
+        slope_x[columns - 1] = (height[r, columns - 1] - height[r, columns - 2]) / step
+        for c in range(1, columns - 1):
+            slope_x[c] = (height[r, c + 1] - height[r, c - 1]) / double_step
+        after, before = bank_after[r], bank_before[r]
+        for c in range(columns):
+            slope_y = (height[below, c] - height[above, c]) / dy
+            cosine = ((sun[2] - sun[0] * slope_x[c] - sun[1] * slope_y)
+                      / np.sqrt(np.float32(1) + slope_x[c] * slope_x[c]
+                                + slope_y * slope_y))
+            shade = shadow[r, c]
+            if x[c] > after and x[c] < before:
+                shade = max(shade, np.float32(1))
+            direct = max(cosine, np.float32(0)) * (np.float32(1) - shade)
+            base = albedo[r, c]
+            if rippled:
+                base = base * (np.float32(1) - darkening * (along[r] * across[c])
+                               * trough_rows[r])
+            skylit = np.float32(1)
+            if occluded:
+                skylit = np.float32(1) - np.float32(VEHICLE_OCCLUSION) * occlusion[r, c]
+            for k in range(3):
+                surface = base
+                if painted:
+                    surface = base + paint[r, c] * (paint_bgr[k] - base)
+                out[r, c, k] = surface * (skylit * sky_bgr[k] + direct * sun_bgr[k])
 
 
 def _uniform_border(texture):
@@ -1210,33 +1420,55 @@ def _uniform_border(texture):
     blend = int(BORDER_BLEND_M * TEXTURE_PX_PER_M)
     ramp = np.linspace(0, 1, blend, dtype=np.float32)
     far = texture[-blend:]
-    far += ramp[:, None, None] * (far.mean(axis=0, keepdims=True) - far)
+    _blend_towards(far, ramp, np.ones(far.shape[1], np.float32),
+                   far.mean(axis=0, keepdims=True))
     for columns, weights in ((np.s_[:blend], ramp[::-1]), (np.s_[-blend:], ramp)):
         side = texture[:, columns]
-        side += weights[None, :, None] * (side.mean(axis=(0, 1), keepdims=True) - side)
+        _blend_towards(side, np.ones(side.shape[0], np.float32),
+                       np.ascontiguousarray(weights),
+                       side.mean(axis=(0, 1), keepdims=True))
     return texture
+
+
+@_jit
+def _blend_towards(block, row_weights, column_weights, mean):
+    """``block += weight * (mean - block)`` in float32, the weight a row or column one.
+
+    ``mean`` broadcasts over the rows, or over rows and columns; exactly one of the
+    weights is all ones (so the product is the other weight, exactly).
+    """
+    for r in range(block.shape[0]):
+        for c in range(block.shape[1]):
+            weight = row_weights[r] * column_weights[c]
+            target = mean[0, min(c, mean.shape[1] - 1)]
+            for k in range(block.shape[2]):
+                block[r, c, k] += weight * (target[k] - block[r, c, k])
 
 
 # === Warping and background ======================================================
 
-def warp_mipmapped(texture, texel_to_image, ground, size):
-    """Warp the texture into the frame, averaging it along y where foreshortened.
+def mip_plan(texel_to_image, ground, size, texture_rows):
+    """Which mipmap level covers which pixels, for a fixed camera and texture frame.
+
+    Each pixel of the ground blends the two levels around log2 of its foreshortening
+    along the road (texture rows per pixel step), found from the warp's Jacobian.
 
     Parameters
     ----------
-    texture : numpy.ndarray
-        RxCx3 float32 texture.
     texel_to_image : numpy.ndarray
         3x3 homography from texel (column, row) to pixels.
     ground : numpy.ndarray
         HxW bool, pixels whose ray meets the ground.
     size : tuple of int
         Frame (width, height) [px].
+    texture_rows : int
+        Rows of the level-0 texture.
 
     Returns
     -------
-    numpy.ndarray
-        HxWx3 float32 ground image (zero off the ground).
+    tuple of _MipLevel
+        The levels that cover any pixel, in increasing level; the last one is the
+        deepest level :func:`warp_mipmapped` has to build.
     """
     to_texel = np.linalg.inv(texel_to_image)
     u = np.arange(size[0], dtype=np.float32)[None, :]
@@ -1251,35 +1483,75 @@ def warp_mipmapped(texture, texel_to_image, ground, size):
     level = np.clip(np.log2(np.maximum(np.hypot(rows_per_u, rows_per_v), 1)), 0,
                     MIP_LEVELS - 1)
     level[~ground] = -2   # off the ground: no level gets any weight
-    image = np.zeros((size[1], size[0], 3), np.float32)
-    level_texture = texture
+    levels = []
+    rows = texture_rows
     from_level = np.eye(3)   # level-k texel to level-0 texel
     for k in range(MIP_LEVELS):
         if k:
-            rows = level_texture.shape[0]
             half_rows = max((rows + 1) // 2, 1)
-            level_texture = cv2.resize(level_texture, (texture.shape[1], half_rows),
-                                       interpolation=cv2.INTER_AREA)
             factor = rows / half_rows
             # cv2.resize aligns pixel centres: row = (new_row + 0.5) * factor - 0.5.
             from_level = from_level @ np.array([[1.0, 0, 0],
                                                 [0, factor, 0.5 * factor - 0.5],
                                                 [0, 0, 1]])
+            rows = half_rows
         weight = np.maximum(1 - np.abs(level - k), 0)
         used_rows = np.flatnonzero(weight.any(axis=1))
         if used_rows.size == 0:
             continue
         used_columns = np.flatnonzero(weight.any(axis=0))
-        top, bottom = used_rows[0], used_rows[-1] + 1
-        left, right = used_columns[0], used_columns[-1] + 1
+        top, bottom = int(used_rows[0]), int(used_rows[-1] + 1)
+        left, right = int(used_columns[0]), int(used_columns[-1] + 1)
         to_window = np.array([[1.0, 0, -left], [0, 1, -top], [0, 0, 1]])
-        warped = cv2.warpPerspective(level_texture,
-                                     to_window @ texel_to_image @ from_level,
-                                     (int(right - left), int(bottom - top)),
+        levels.append(_MipLevel(
+            level=k, window=np.s_[top:bottom, left:right],
+            size=(right - left, bottom - top),
+            texel_to_window=_readonly(to_window @ texel_to_image @ from_level),
+            weight=_frozen(np.ascontiguousarray(weight[top:bottom, left:right, None]))))
+    return tuple(levels)
+
+
+def warp_mipmapped(texture, plan, size):
+    """Warp the texture into the frame, averaging it along y where foreshortened.
+
+    Parameters
+    ----------
+    texture : numpy.ndarray
+        RxCx3 float32 texture.
+    plan : tuple of _MipLevel
+        The camera's :func:`mip_plan` for this texture frame.
+    size : tuple of int
+        Frame (width, height) [px].
+
+    Returns
+    -------
+    numpy.ndarray
+        HxWx3 float32 ground image (zero off the ground).
+    """
+    image = np.zeros((size[1], size[0], 3), np.float32)
+    level_texture = texture
+    built = 0
+    for level in plan:
+        while built < level.level:
+            level_texture = cv2.resize(level_texture, (texture.shape[1],
+                                                       max((level_texture.shape[0] + 1)
+                                                           // 2, 1)),
+                                       interpolation=cv2.INTER_AREA)
+            built += 1
+        warped = cv2.warpPerspective(level_texture, level.texel_to_window, level.size,
                                      flags=cv2.INTER_LINEAR,
                                      borderMode=cv2.BORDER_REPLICATE)
-        image[top:bottom, left:right] += weight[top:bottom, left:right, None] * warped
+        _add_weighted(image[level.window], warped, level.weight)
     return image
+
+
+@_jit
+def _add_weighted(image, layer, weight):
+    """``image += layer * weight`` in float32 (HxWx3, HxWx3, HxWx1)."""
+    for r in range(image.shape[0]):
+        for c in range(image.shape[1]):
+            for k in range(3):
+                image[r, c, k] += layer[r, c, k] * weight[r, c, 0]
 
 
 def treeline_heights_m(rng, span_m):
@@ -1309,15 +1581,13 @@ def treeline_heights_m(rng, span_m):
     return crowns * (1 - TREE_TAPER * from_tip)
 
 
-def background(spec, light, rays, stretch):
-    """Sky and treeline colours of the pixels not covered by the near ground.
+def treeline(spec, rays, stretch):
+    """Where the rays meet the treeline, and the albedo of the trees there.
 
     Parameters
     ----------
     spec : SceneSpec
         The camera and road.
-    light : _Light
-        Sky colours and sun direction.
     rays : tuple of numpy.ndarray
         Ray components (x, y, z) of the pixels, 1-D float32 [-].
     stretch : tuple of float
@@ -1326,18 +1596,11 @@ def background(spec, light, rays, stretch):
     Returns
     -------
     tuple of numpy.ndarray
-        Nx3 float32 linear BGR colour (sky or trees), N bool tree mask, and N
-        distance from the camera to the trees [m].
+        N bool tree mask, N distance from the camera to the treeline [m] and the
+        albedo of each tree pixel [-].
     """
     rx, ry, rz = rays
     norm = np.sqrt(rx * rx + ry * ry + rz * rz)
-    blend = np.sqrt(np.clip(rz / norm, 0, 1))[:, None]
-    colour = (light.horizon_bgr * (1 - blend)
-              + light.zenith_bgr * blend).astype(np.float32)
-    sun = light.sun_direction.astype(np.float32)
-    toward_sun = (rx * sun[0] + ry * sun[1] + rz * sun[2]) / norm
-    glow = SUN_GLOW_STRENGTH * np.exp((toward_sun - 1) / SUN_GLOW_WIDTH)
-    colour += glow[:, None] * light.sun_bgr.astype(np.float32)
     # A wall of trees across the view at a fixed y, with a gap for the road.
     wall_y = stretch[1] + TREELINE_BEYOND_ROAD_M
     facing = ry > HORIZON_EPSILON
@@ -1357,9 +1620,40 @@ def background(spec, light, rays, stretch):
     row = np.clip((wall_z[trees] * TREELINE_PX_PER_M).astype(np.int32), 0,
                   snow.shape[0] - 1)
     albedo = np.where(snow[row, column[trees]], TREE_SNOW_ALBEDO, TREE_ALBEDO)
+    return trees, reach * norm, albedo
+
+
+def sky_colour(light, rays):
+    """Colour of the clear or overcast sky along some rays, the sun's glow included.
+
+    Parameters
+    ----------
+    light : _Light
+        Sky colours and sun direction.
+    rays : _SkyRays
+        The rays, with their lengths and zenith blends.
+
+    Returns
+    -------
+    numpy.ndarray
+        Nx3 float32 linear BGR colour.
+    """
+    colour = (light.horizon_bgr * rays.horizon_share
+              + light.zenith_bgr * rays.zenith_share).astype(np.float32)
+    sun = light.sun_direction.astype(np.float32)
+    toward_sun = rays.x * sun[0]
+    toward_sun += rays.y * sun[1]
+    toward_sun += rays.z * sun[2]
+    toward_sun /= rays.norm
+    glow = SUN_GLOW_STRENGTH * np.exp((toward_sun - 1) / SUN_GLOW_WIDTH)
+    colour += glow[:, None] * light.sun_bgr.astype(np.float32)
+    return colour
+
+
+def tree_colour(light, albedo):
+    """Nx3 float32 linear BGR colour of tree pixels of albedo ``albedo`` (Nx1) [-]."""
     tree_light = light.sky_bgr + light.sun_bgr * max(light.sun_direction[2], 0)
-    colour[trees] = (albedo[:, None] * tree_light).astype(np.float32)
-    return colour, trees, reach * norm
+    return (albedo * tree_light).astype(np.float32)
 
 
 def haze_fraction(distance_m, spec):
@@ -1540,15 +1834,18 @@ def camera_output(image, spec, light, rng):
         HxWx3 uint8 BGR image.
     """
     image = cv2.GaussianBlur(image, (0, 0), LENS_BLUR_PX)
-    display = 255 * np.power(np.clip(image, 0, 1), np.float32(1 / DISPLAY_GAMMA))
+    tone = np.power(np.clip(image, 0, 1, out=image), np.float32(1 / DISPLAY_GAMMA),
+                    out=image)
+    sigma = np.float32(0)
+    noise = _NO_BYTES
     if spec.sensor_noise_dn > 0:
         sigma = np.float32(spec.sensor_noise_dn * math.sqrt(max(light.gain, 1)))
         # Random bytes through a table of Gaussian quantiles: ten times faster than
         # drawing normals, and indistinguishable once quantised to 8 bits.
-        noise = cv2.LUT(rng.integers(0, 256, display.shape, dtype=np.uint8),
-                        GAUSSIAN_QUANTILES)
-        display += sigma * noise
-    frame = np.clip(np.rint(display), 0, 255).astype(np.uint8)
+        noise = rng.integers(0, 256, image.shape, dtype=np.uint8)
+    frame = np.empty(image.shape, np.uint8)
+    _quantise(tone.reshape(-1), noise.reshape(-1), GAUSSIAN_QUANTILES, sigma,
+              frame.reshape(-1))
     if spec.jpeg_quality is None:
         return frame
     ok, encoded = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY,
@@ -1556,6 +1853,29 @@ def camera_output(image, spec, light, rng):
     if not ok:
         raise RuntimeError("JPEG encoding failed")
     return cv2.imdecode(encoded, cv2.IMREAD_COLOR)
+
+
+@_jit
+def _quantise(tone, noise, quantiles, sigma, out):
+    """8-bit pixels of ``255 * tone + sigma * quantiles[noise]``, rounded half to even.
+
+    Empty ``noise``: no sensor noise.
+    """
+    full = np.float32(255)
+    for i in range(tone.size):
+        value = full * tone[i]
+        if noise.size:
+            value += sigma * quantiles[noise[i]]
+        out[i] = min(max(np.rint(value), np.float32(0)), full)
+
+
+@_jit
+def _add_haze(image, haze, horizon):
+    """``image += haze * (horizon - image)`` in float32 (HxWx3, HxWx1, 3)."""
+    for r in range(image.shape[0]):
+        for c in range(image.shape[1]):
+            for k in range(3):
+                image[r, c, k] += haze[r, c, 0] * (horizon[k] - image[r, c, k])
 
 
 # === Public entry points ==========================================================
@@ -1618,8 +1938,74 @@ def scene_truth(spec, stretch, light):
         spec=spec)
 
 
+def camera_view(spec):
+    """What a fixed camera sees of the fixed scene, the same in all its frames.
+
+    The pixel rays, the rendered stretch, which pixels show ground, sky or trees,
+    their distances, the texel-to-image homography and the mipmap plan depend only
+    on :data:`VIEW_FIELDS`; they are cached (:data:`CACHE_SIZE` cameras) and their
+    arrays are read-only.
+
+    Parameters
+    ----------
+    spec : SceneSpec
+        Uses :data:`VIEW_FIELDS`.
+
+    Returns
+    -------
+    _View
+        See :class:`_View`.
+    """
+    return _camera_view(_only(spec, VIEW_FIELDS))
+
+
+@functools.lru_cache(maxsize=CACHE_SIZE)
+def _camera_view(spec):
+    """:func:`camera_view` on a spec reduced to :data:`VIEW_FIELDS` (the key)."""
+    stretch = rendered_stretch_m(spec)
+    rx, ry, rz = pixel_rays(spec)
+    down = rz < -HORIZON_EPSILON
+    reach = spec.camera_height_m / np.maximum(-rz, HORIZON_EPSILON)
+    # Sky and trees are computed only where the near ground does not cover them.
+    behind = np.flatnonzero(~down | (reach * ry > stretch[1] + TREELINE_BEYOND_ROAD_M))
+    rays = (rx.ravel()[behind], ry.ravel()[behind], rz.ravel()[behind])
+    trees, tree_distance, tree_albedo = treeline(spec, rays, stretch)
+    sky = ~trees & ~down.ravel()[behind]
+    sky_x, sky_y, sky_z = (component[sky] for component in rays)
+    norm = np.sqrt(sky_x * sky_x + sky_y * sky_y + sky_z * sky_z)
+    zenith_share = np.sqrt(np.clip(sky_z / norm, 0, 1))[:, None]
+    ground = down.copy()
+    ground.ravel()[behind[trees]] = False
+    distance = np.where(ground, reach * np.sqrt(rx * rx + ry * ry + rz * rz), 0)
+    distance.ravel()[behind[trees]] = tree_distance[trees]
+    shape, to_texel = _texture_frame(spec, stretch)
+    texel_to_image = road_to_image_homography(spec) @ np.linalg.inv(to_texel)
+    size = (spec.image_width_px, spec.image_height_px)
+    return _View(
+        stretch=stretch, distance_m=_frozen(distance),
+        sky_index=_frozen(behind[sky]),
+        sky_rays=_SkyRays(x=_frozen(sky_x), y=_frozen(sky_y), z=_frozen(sky_z),
+                          norm=_frozen(norm), zenith_share=_frozen(zenith_share),
+                          horizon_share=_frozen(1 - zenith_share)),
+        tree_index=_frozen(behind[trees]), tree_albedo=_frozen(tree_albedo[:, None]),
+        mip_plan=mip_plan(texel_to_image, ground, size, shape[0]))
+
+
+@functools.lru_cache(maxsize=CACHE_SIZE)
+def _haze_of_view(spec, snowfall_flakes_per_mpx):
+    """HxWx1 haze fraction [-] of a :func:`camera_view` key spec, read-only."""
+    view = _camera_view(spec)
+    haze = haze_fraction(view.distance_m, dataclasses.replace(
+        spec, snowfall_flakes_per_mpx=snowfall_flakes_per_mpx))
+    return _frozen(haze[..., None])
+
+
 def render_scene(spec):
     """Render one frame and its truth.
+
+    What a fixed camera sees of the fixed scene (:func:`camera_view`) and its snow
+    surface (:func:`snow_surface`) are computed once per camera and reused; the
+    light, vehicles, ripples, falling snow and noise are drawn per frame.
 
     Parameters
     ----------
@@ -1632,30 +2018,19 @@ def render_scene(spec):
         (image, truth): HxWx3 uint8 BGR frame of the spec's size, and
         :class:`SceneTruth`. The same spec gives byte-identical frames.
     """
-    stretch = rendered_stretch_m(spec)
+    view = camera_view(spec)
+    stretch = view.stretch
     light = frame_light(spec)
     vehicles = place_vehicles(spec, stretch,
                               np.random.default_rng((spec.seed, STREAM_VEHICLES)))
-    texture, to_texel = road_texture(spec, stretch, light, vehicles)
-    rx, ry, rz = pixel_rays(spec)
-    down = rz < -HORIZON_EPSILON
-    reach = spec.camera_height_m / np.maximum(-rz, HORIZON_EPSILON)
-    # Sky and trees are computed only where the near ground does not cover them.
-    behind = np.flatnonzero(~down | (reach * ry > stretch[1] + TREELINE_BEYOND_ROAD_M))
-    colour, trees, tree_distance = background(
-        spec, light, (rx.ravel()[behind], ry.ravel()[behind], rz.ravel()[behind]),
-        stretch)
-    ground = down.copy()
-    ground.ravel()[behind[trees]] = False
-    texel_to_image = road_to_image_homography(spec) @ np.linalg.inv(to_texel)
-    image = warp_mipmapped(texture, texel_to_image, ground,
+    texture, _ = road_texture(spec, stretch, light, vehicles)
+    image = warp_mipmapped(texture, view.mip_plan,
                            (spec.image_width_px, spec.image_height_px))
-    shown = trees | ~down.ravel()[behind]
-    image.reshape(-1, 3)[behind[shown]] = colour[shown]
-    distance = np.where(ground, reach * np.sqrt(rx * rx + ry * ry + rz * rz), 0)
-    distance.ravel()[behind[trees]] = tree_distance[trees]
-    haze = haze_fraction(distance, spec)[..., None]
-    image += haze * (light.horizon_bgr.astype(np.float32) - image)
+    pixels = image.reshape(-1, 3)
+    pixels[view.sky_index] = sky_colour(light, view.sky_rays)
+    pixels[view.tree_index] = tree_colour(light, view.tree_albedo)
+    haze = _haze_of_view(_only(spec, VIEW_FIELDS), spec.snowfall_flakes_per_mpx)
+    _add_haze(image, haze, light.horizon_bgr.astype(np.float32))
     if spec.pole_distance_m is not None:
         draw_pole(image, spec, light)
     # Far to near, so nearer vehicles cover farther ones.

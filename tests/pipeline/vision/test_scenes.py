@@ -256,3 +256,52 @@ def test_spec_rejects_invalid_values(change):
     """Out-of-range spec fields raise ValueError."""
     with pytest.raises(ValueError):
         scenes.SceneSpec(**change)
+
+
+def _clear_camera_caches():
+    for cached in (scenes._camera_view, scenes._snow_surface, scenes._haze_of_view):
+        cached.cache_clear()
+
+
+@pytest.mark.parametrize("spec", [
+    scenes.SceneSpec(image_width_px=320, image_height_px=240, ripple_wavelength_m=0.5,
+                     vehicle_count=2, lane_markings=True, snowfall_flakes_per_mpx=800),
+    scenes.SceneSpec(image_width_px=320, image_height_px=240, camera_pitch_deg=80,
+                     camera_yaw_deg=8, camera_offset_m=1.5, overcast=1.0, hour=16.5,
+                     jpeg_quality=None),
+])
+def test_cached_camera_renders_like_a_first_call(spec):
+    """A frame rendered from a camera's caches, after other frames of that camera and of
+    another camera, is byte-identical to its render from empty caches."""
+    _clear_camera_caches()
+    first, truth = scenes.render_scene(spec)
+    other_frame = dataclasses.replace(spec, hour=9.5, seed=7, ripple_contrast=0.2,
+                                      vehicle_count=0)
+    other_camera = dataclasses.replace(spec, camera_height_m=6.0, snow_texture_seed=3)
+    for spec_between in (other_frame, other_camera, other_frame):
+        scenes.render_scene(spec_between)
+    again, truth_again = scenes.render_scene(spec)
+    assert first.tobytes() == again.tobytes()
+    assert np.array_equal(truth.road_polygon, truth_again.road_polygon)
+
+
+def test_camera_caches_ignore_per_frame_fields_and_are_read_only():
+    """Hour, light, vehicles, ripples and seed share one cached view and snow surface,
+    whose arrays callers cannot change."""
+    spec = scenes.SceneSpec(image_width_px=320, image_height_px=240)
+    frame = dataclasses.replace(spec, hour=9.0, overcast=0.9, vehicle_count=3, seed=5,
+                                ripple_wavelength_m=0.5, snowfall_flakes_per_mpx=300)
+    view = scenes.camera_view(spec)
+    assert scenes.camera_view(frame) is view
+    stretch = scenes.rendered_stretch_m(spec)
+    surface = scenes.snow_surface(spec, stretch)
+    assert scenes.snow_surface(frame, stretch) is surface
+    assert scenes.camera_view(dataclasses.replace(spec, camera_height_m=5.0)) is not view
+    assert scenes.snow_surface(dataclasses.replace(spec, snow_roughness=0.2),
+                               stretch) is not surface
+    arrays = [view.distance_m, view.sky_index, view.sky_rays.norm, view.tree_albedo,
+              surface.height_m, surface.albedo, *surface.edges_m,
+              *(level.weight for level in view.mip_plan)]
+    assert not any(array.flags.writeable for array in arrays)
+    with pytest.raises(ValueError):
+        surface.height_m[0, 0] = 1.0
