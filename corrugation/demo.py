@@ -30,7 +30,8 @@ EXAMPLE_QUERY = (
     "WHERE c.site_id = 'sapporo-tollgate' ORDER BY c.local_date")
 
 
-def run_demo(home, db, *, out=sys.stdout):
+def run_demo(home, db, *, out=sys.stdout, days=len(sample_season.DAY_STORY),
+             frame_interval_min=sample_season.FRAME_INTERVAL_MIN):
     """Generate, ingest and run the sample season; 0 when every night completed.
 
     Parameters
@@ -41,6 +42,10 @@ def run_demo(home, db, *, out=sys.stdout):
         The history database.
     out : file
         Where the narrative goes (progress bars go to standard error).
+    days : int
+        Days of the season (the fortnight by default; fewer for a quick look).
+    frame_interval_min : int
+        Minutes between a camera's frames [min].
 
     Returns
     -------
@@ -53,7 +58,9 @@ def run_demo(home, db, *, out=sys.stdout):
     site = sites.get_site(home, DEMO_SITE)
     root = night.drop_folders(home, site).weather.parent
     print(f"generating the sample season into {root} ...", file=out, flush=True)
-    season = sample_season.generate_season(root, progress=_frames_progress)
+    season = sample_season.generate_season(root, days=days,
+                                           frame_interval_min=frame_interval_min,
+                                           progress=_frames_progress)
     print(f"  {len(season.days)} days, {season.frame_count} frames of "
           f"{len(season.cameras)} cameras; ripples expected on "
           f"{', '.join(d.isoformat() for d in season.ripple_days) or 'no day'}",
@@ -69,9 +76,9 @@ def run_demo(home, db, *, out=sys.stdout):
     incomplete = [s for s in summaries if not s["complete"]]
     for summary in summaries:
         level = summary["risk_level"] or "-"
-        flag = "skipped (complete)" if summary["skipped"] else (
-            "triggered" if summary["triggered"] else "not triggered")
-        print(f"  {summary['date']}: {flag:<18} risk {level}", file=out)
+        flag = "triggered" if summary["triggered"] else "not triggered"
+        done = " (already complete)" if summary["skipped"] else ""
+        print(f"  {summary['date']}: {flag:<14} risk {level}{done}", file=out)
     for summary in incomplete:
         for item in summary["missing"]:
             print(f"  {summary['date']} missing: {item}", file=out)

@@ -71,6 +71,8 @@ STATION = "Sapporo"
 #: First day of the default fortnight: a Monday, so weekdays and weekends fall as in
 #: :data:`DAY_STORY`'s notes.
 DEFAULT_START = datetime.date(2026, 1, 12)
+#: Minutes between a camera's frames (the issue's "every 10 minutes in daylight").
+FRAME_INTERVAL_MIN = 10
 HOURS_PER_DAY = 24
 MINUTES_PER_HOUR = 60
 SECONDS_PER_HOUR = 3600
@@ -634,7 +636,7 @@ def _clock(hour):
 
 
 def generate_season(root, *, start=DEFAULT_START, days=len(DAY_STORY),
-                    frame_interval_min=10, workers=None, progress=None):
+                    frame_interval_min=FRAME_INTERVAL_MIN, workers=None, progress=None):
     """Write the sample season under ``root`` (see the module docstring).
 
     Parameters

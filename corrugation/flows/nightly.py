@@ -108,8 +108,10 @@ def nightly(site_id: str, date: str | None = None, home: str | None = None,
                "complete": False, "missing": [], "triggered": None, "risk_level": None,
                "report": None, "frames": {}}
     with night.night_lock(home, site.id, day):
-        if not force and night.night_complete(db, site.id, day):
-            summary.update(skipped=True, complete=True)
+        logged = None if force else night.logged_night(db, site.id, day)
+        if logged and logged["complete"]:
+            summary.update(skipped=True, complete=True, triggered=logged["triggered"],
+                           risk_level=logged["risk_level"], report=logged["report_path"])
             return summary
         missing = summary["missing"]
         folders = night.drop_folders(home, site, _drop_config(site))

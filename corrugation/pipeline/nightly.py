@@ -168,19 +168,28 @@ def night_lock(home, site_id, day):
         handle.close()
 
 
-def night_complete(db_path, site_id, day):
-    """Whether the log has a completed night for the site and date."""
+def logged_night(db_path, site_id, day):
+    """The run log's row of a site and date (dict), or None when it never ran."""
     db_path = pathlib.Path(db_path)
     if not db_path.is_file():
-        return False
+        return None
     with store.reader(db_path) as con:
         tables = {row[0] for row in con.execute(
             "SELECT table_name FROM information_schema.tables").fetchall()}
         if "nightly_run_results" not in tables:
-            return False
-        row = con.execute("SELECT complete FROM nightly_run_results WHERE site_id = ? AND "
-                          "local_date = ?", [site_id, day]).fetchone()
-    return bool(row and row[0])
+            return None
+        found = con.execute("SELECT complete, missing, triggered, risk_level, report_path "
+                            "FROM nightly_run_results WHERE site_id = ? AND local_date = ?",
+                            [site_id, day]).fetchone()
+    if found is None:
+        return None
+    return dict(zip(("complete", "missing", "triggered", "risk_level", "report_path"), found))
+
+
+def night_complete(db_path, site_id, day):
+    """Whether the log has a completed night for the site and date."""
+    logged = logged_night(db_path, site_id, day)
+    return bool(logged and logged["complete"])
 
 
 def record_night(db_path, site_id, day, *, complete, missing, triggered, risk_level,

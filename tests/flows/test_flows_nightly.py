@@ -57,6 +57,8 @@ def test_a_night_runs_end_to_end_and_a_rerun_changes_nothing(flows, night_home, 
 
     skipped = run_night(flows, night_home)
     assert skipped["skipped"] and skipped["complete"]
+    assert (skipped["triggered"], skipped["risk_level"], skipped["report"]) == (
+        summary["triggered"], summary["risk_level"], summary["report"])
     assert checksums(db) == first
 
 
