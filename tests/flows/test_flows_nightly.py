@@ -22,6 +22,18 @@ def flows():
     return nightly
 
 
+def published_markdown(key):
+    """The newest Prefect artifact's Markdown under ``key``."""
+    from prefect import get_client
+    from prefect.client.schemas.filters import ArtifactFilter, ArtifactFilterKey
+    from prefect.client.schemas.sorting import ArtifactSort
+    with get_client(sync_client=True) as client:
+        found = client.read_artifacts(
+            artifact_filter=ArtifactFilter(key=ArtifactFilterKey(any_=[key])),
+            sort=ArtifactSort.CREATED_DESC, limit=1)
+    return found[0].data if found else None
+
+
 def run_night(flows, home, **options):
     """The nightly flow of the test night, in ``home``."""
     return flows.nightly(SITE, NIGHT, home=str(home), **options)
@@ -49,6 +61,8 @@ def test_a_night_runs_end_to_end_and_a_rerun_changes_nothing(flows, night_home, 
     assert log == [(True, [])]
     report_files = files_under(night_home / "reports")
     assert f"{SITE}/{NIGHT}.html" in report_files and f"{SITE}/index.html" in report_files
+    markdown = report_files[f"{SITE}/{NIGHT}.md"].decode()
+    assert published_markdown(f"corrugation-risk-{SITE}") == markdown
 
     again = run_night(flows, night_home, force=True)
     assert again["complete"] and not again["skipped"]
