@@ -146,7 +146,10 @@ def _ingest_all(home, db, site, day, folders, missing):
         sources.append((kind, files, kind, None))
     for camera, folder in folders.cameras.items():
         day_folder = night.camera_day_folder(folder, day)
-        if day_folder.is_dir():
+        if day_folder.is_symlink() and not night.inside(day_folder, folder):
+            missing.append(f"camera {camera}: {day_folder} is a link out of the drop "
+                           f"folder {folder}, not followed")
+        elif day_folder.is_dir():
             sources.append(("photos", [day_folder], camera, camera))
     for kind, files, label, camera in sources:
         try:

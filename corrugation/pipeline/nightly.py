@@ -112,11 +112,16 @@ def files_in(folder):
             path = parent / name
             if name.startswith("."):
                 continue
-            if path.is_symlink() and not path.resolve().is_relative_to(root):
+            if path.is_symlink() and not inside(path, root):
                 notes.append(f"{path}: a link out of the drop folder {folder}, skipped")
             elif path.is_file():
                 files.append(path)
     return sorted(files), notes
+
+
+def inside(path, folder):
+    """Whether ``path``, links resolved, lies inside ``folder`` (links resolved)."""
+    return pathlib.Path(path).resolve().is_relative_to(pathlib.Path(folder).resolve())
 
 
 def camera_day_folder(folder, day):

@@ -210,7 +210,7 @@ def check_step(frame, time_column, steps=None, group="station"):
             back = np.zeros(len(order), dtype=bool)
             back[2:] = np.abs(v[2:] - v[:-2]) <= limit
             returned = np.roll(jumped, 1) & two_hours & back
-            returned[0] = False
+            returned[:1] = False  # [:1]: an empty frame (every row refused) has no [0]
             found[f"step:{column}"] = _unsorted(order, jumped & ~returned)
     return found
 

@@ -21,6 +21,7 @@ table and view.
 
 import contextlib
 import pathlib
+import re
 
 import duckdb
 import pandas as pd
@@ -584,7 +585,16 @@ def query(db_path, sql):
     if not statements:
         raise StoreError("no SQL statement given")
     for statement in statements:
-        kind = statement.type.name
+        kind = _statement_kind(statement)
+        if kind == "EXPLAIN":
+            # EXPLAIN ANALYZE runs the statement it explains: judge that one.
+            inner = EXPLAIN_PREFIX.sub("", statement.query, count=1)
+            try:
+                explained = duckdb.extract_statements(inner)
+            except duckdb.Error:
+                explained = []
+            kind = next((k for k in map(_statement_kind, explained)
+                         if k not in QUERY_ALLOWED), kind)
         if kind not in QUERY_ALLOWED:
             reason = QUERY_REFUSALS.get(
                 kind, "only SELECT queries (and DESCRIBE, SHOW, SUMMARIZE, EXPLAIN) run here")
@@ -606,6 +616,19 @@ def query(db_path, sql):
                                f"not files or other databases ({_first_line(exc)})")
         except duckdb.Error as exc:
             raise StoreError(f"SQL error: {_first_line(exc)}")
+
+
+#: ``EXPLAIN`` or ``EXPLAIN ANALYZE`` at the head of a statement.
+EXPLAIN_PREFIX = re.compile(r"^\s*EXPLAIN(?:\s+ANALY[SZ]E)?\s+", re.IGNORECASE)
+
+
+def _statement_kind(statement):
+    """The statement's type name; ``UNKNOWN`` for a type this duckdb module cannot
+    name (``UPDATE EXTENSIONS`` raised a bare ValueError before)."""
+    try:
+        return statement.type.name
+    except ValueError:
+        return "UNKNOWN"
 
 
 def _first_line(exc):

@@ -103,6 +103,20 @@ def test_a_missing_weather_source_is_named_and_the_rest_is_kept(flows, night_hom
     assert summary["frames"]["gate-north"]["frames"] == 4
 
 
+def test_a_camera_day_folder_linked_out_of_the_drop_is_not_followed(flows, night_home,
+                                                                     tmp_path):
+    """A camera's day folder that is a link out of its drop folder is named missing and
+    not ingested; the other camera's night goes on."""
+    folder = night_home / "drop" / SITE / "cameras" / "gate-south" / NIGHT
+    outside = tmp_path / "outside"
+    shutil.move(folder, outside)
+    folder.symlink_to(outside, target_is_directory=True)
+    summary = run_night(flows, night_home)
+    assert any("link out of the drop" in item for item in summary["missing"])
+    assert summary["frames"]["gate-north"]["frames"] == 4
+    assert summary["frames"].get("gate-south", {"frames": 0})["frames"] == 0
+
+
 def test_a_second_night_of_the_same_date_is_refused(flows, night_home):
     """While one run holds the site-date's lock, another is refused at once."""
     day = datetime.date.fromisoformat(NIGHT)

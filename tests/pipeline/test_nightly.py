@@ -56,3 +56,13 @@ def test_a_camera_filed_by_day_is_read_from_the_day_folder(tmp_path):
     assert night.camera_day_folder(tmp_path, day) == tmp_path
     (tmp_path / "2026-01-15").mkdir()
     assert night.camera_day_folder(tmp_path, day) == tmp_path / "2026-01-15"
+
+
+def test_inside_resolves_links(tmp_path):
+    """A link is inside a folder only when what it leads to is."""
+    (tmp_path / "drop").mkdir()
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "drop" / "out").symlink_to(tmp_path / "elsewhere")
+    (tmp_path / "drop" / "in").symlink_to(tmp_path / "drop")
+    assert not night.inside(tmp_path / "drop" / "out", tmp_path / "drop")
+    assert night.inside(tmp_path / "drop" / "in", tmp_path / "drop")

@@ -17,6 +17,8 @@ of ``air_temp_mean_c``, ``air_temp_min_c``, ``air_temp_max_c``, ``snow_depth_cm`
 - Every element column is optional; an empty cell is missing (never 0).
 - ``station`` is optional (the source's station name, used to route multi-station
   files to sites).
+- A row with more or fewer fields than the header (a line cut short, a stray comma)
+  is refused with its line; the other rows load.
 
 Forecasts use the hourly layout with two more columns::
 
@@ -44,12 +46,17 @@ gives units that differ from the canonical ones::
 """
 
 import csv
+import io
+import re
 
 import numpy as np
 import pandas as pd
 
 from corrugation.pipeline.ingest.records import COLUMNS, FormatError, ReadResult, Rejection
 
+#: Line ends as Python's universal newlines read them (str.splitlines would also
+#: split at form feeds and other separators inside a field).
+LINE_END = re.compile(r"\r\n|\r|\n")
 HOURLY_ELEMENTS = ("air_temp_c", "snow_depth_cm", "snowfall_cm")
 #: Values of the ``kind`` column.
 FORECAST_KINDS = ("observed", "forecast")
@@ -129,17 +136,36 @@ def read_canonical_weather(path, *, timezone, columns=None, units=None):
     if not present:
         raise FormatError(f"{path}: none of the elements {', '.join(elements)} "
                           f"(header: {', '.join(header)})")
-    raw = pd.read_csv(path, dtype=str, keep_default_na=False, comment="#",
-                      skip_blank_lines=True, encoding="utf-8-sig")
-    raw.columns = [c.strip() for c in raw.columns]
-    # pandas counts neither comment nor blank lines: recover each row's file line.
-    with open(path, encoding="utf-8-sig") as handle:
-        data_lines = [n for n, line in enumerate(handle, 1)
-                      if n > header_line and line.strip()
-                      and not line.lstrip().startswith("#")]
-    lines = np.array(data_lines[:len(raw)])
-
+    # One read of the text: the rows parsed and their line numbers come from the same
+    # bytes even if the file grows meanwhile. A row with another number of fields
+    # than the header (a cut line, a stray comma) is refused with its line; pandas
+    # would pad a short one with missing values and refuse the whole file for a long
+    # one.
+    with open(path, encoding="utf-8-sig", newline="") as handle:
+        text = handle.read()
+    all_lines = LINE_END.split(text)
+    if all_lines and all_lines[-1] == "":
+        all_lines.pop()  # the last line's end
+    width = len(header)
     rejected = []
+    kept, data_lines = [all_lines[header_line - 1]], []
+    for n, line in enumerate(all_lines[header_line:], header_line + 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        fields = len(next(csv.reader([line.split("#", 1)[0]])))
+        if fields != width:
+            cut = n == len(all_lines) and not text.endswith(("\n", "\r"))
+            rejected.append(Rejection(n, f"expected {width} fields, got {fields}"
+                                      + (" (the last line has no line end: cut short, or "
+                                         "the file was still being written)" if cut else "")))
+            continue
+        kept.append(line)
+        data_lines.append(n)
+    raw = pd.read_csv(io.StringIO("\n".join(kept) + "\n"), dtype=str,
+                      keep_default_na=False, comment="#", skip_blank_lines=True)
+    raw.columns = [c.strip() for c in raw.columns]
+    lines = np.array(data_lines[:len(raw)], dtype="int64")
+
     bad = np.zeros(len(raw), dtype=bool)
     stamps = raw[names[time_name]].str.strip()
     if kind == "weather_hourly":

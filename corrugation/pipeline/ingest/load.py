@@ -2,8 +2,10 @@
 
 Every input row ends up accepted, accepted with QC flags, or rejected with a reason
 stored in ``rejected_inputs``; an input that cannot be read at all is recorded as
-one rejection of the whole file. Each input loads in one transaction, so a failure
-leaves nothing half-written, and the inputs of one command are independent.
+one rejection of the whole file, and so is a file that changed while it was read
+(its size or modification time moved between hashing and the end of the read).
+Each input loads in one transaction, so a failure leaves nothing half-written, and
+the inputs of one command are independent.
 """
 
 import dataclasses
@@ -78,6 +80,31 @@ def _file_digest(path):
     return digest.hexdigest()
 
 
+def _file_state(path):
+    """Size and modification time of a file (None for a directory: a photo tree's
+    frames are checked one by one, a cut frame is refused as truncated)."""
+    if path.is_dir():
+        return None
+    state = path.stat()
+    return state.st_size, state.st_mtime_ns
+
+
+def _encoding_hint(path):
+    """'; not UTF-8 text ...' when the file's head does not decode as UTF-8, else ''."""
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(64 * 1024)
+    except OSError:
+        return ""
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        if exc.start < len(head) - 3:  # not just a character cut by the 64 KiB limit
+            return (f"; it is not UTF-8 text (byte {exc.start}: {exc.reason}): is the "
+                    f"file in another encoding, or not text?")
+    return ""
+
+
 def run_id(kind, format_name, site_id, camera_id, sha256):
     """Deterministic id of an ingest: the same input loaded the same way twice is
     the same run, so a repeat leaves the database content unchanged."""
@@ -114,7 +141,29 @@ def _route(frame, site, sites, rejections, notes):
     return routed
 
 
-def _quality_control(kind, frame, now):
+#: Flag of a row on a last line without a line end: it may have been cut inside its
+#: last value (a count of "135" read as "1"), which no parse can tell.
+UNTERMINATED = "unterminated_line"
+
+
+def unterminated_last_line(path):
+    """1-based number of the file's last line when it has no line end, else None."""
+    path = pathlib.Path(path)
+    if path.is_dir():
+        return None
+    with open(path, "rb") as handle:
+        if handle.seek(0, 2) == 0:
+            return None
+        handle.seek(-1, 2)
+        if handle.read(1) in (b"\n", b"\r"):
+            return None  # the usual case: only the last byte is read
+        handle.seek(0)
+        data = handle.read()
+    # Line ends as universal newlines count them: LF, CRLF, lone CR.
+    return data.count(b"\n") + data.count(b"\r") - data.count(b"\r\n") + 1
+
+
+def _quality_control(kind, frame, now, cut_line=None):
     """QC of canonical rows. Forecasts get the duplicate, unit and range checks only:
     their hours are in the future by design, and the step, persistence and order
     checks follow one series in time, which the overlapping issues of a forecast
@@ -125,13 +174,22 @@ def _quality_control(kind, frame, now):
         key, values = KEYS[kind]
         frame, rejections = qc.deduplicate(frame, key, values)
     time_column = TIME_COLUMN[kind]
+    cut = {}
+    if cut_line is not None and kind != "photos":
+        cut = {UNTERMINATED: (frame["line"] == cut_line).to_numpy()}
+        if cut[UNTERMINATED].any():
+            notes.append(f"line {cut_line}, the last, has no line end: it may be cut "
+                         f"short (or the file was still being written), its row is "
+                         f"flagged {UNTERMINATED}")
     if kind == "weather_forecast_hourly":
-        units, notes = qc.check_temperature_units(frame)
-        return (qc.apply_flags(frame, units, qc.check_range(frame, qc.RANGES["weather_hourly"])),
-                rejections, notes)
-    found = [qc.check_future(frame, time_column, now)]
+        units, unit_notes = qc.check_temperature_units(frame)
+        return (qc.apply_flags(frame, cut, units,
+                               qc.check_range(frame, qc.RANGES["weather_hourly"])),
+                rejections, notes + unit_notes)
+    found = [cut, qc.check_future(frame, time_column, now)]
     if kind in ("weather_hourly", "weather_daily"):
-        units, notes = qc.check_temperature_units(frame)
+        units, unit_notes = qc.check_temperature_units(frame)
+        notes += unit_notes
         found.append(units)
     if kind in qc.RANGES:
         found.append(qc.check_range(frame, qc.RANGES[kind]))
@@ -155,7 +213,8 @@ def _read(path, kind, format_name, site, camera_id):
         if fmt is None:
             names = ", ".join(f.name for f in formats.formats_for(kind))
             raise FormatError(f"not a {kind} format this program reads "
-                              f"(tried {names}; give --format to force one)")
+                              f"(tried {names}; give --format to force one)"
+                              + _encoding_hint(path))
     kwargs = {"timezone": site.timezone}
     if fmt.kind == "photos":
         kwargs["camera_id"] = camera_id
@@ -226,8 +285,16 @@ def ingest_path(db_path, kind, path, site, sites, *, format_name=None, camera_id
     try:
         if not path.exists():
             raise FormatError("no such file or directory")
+        before = _file_state(path)
         sha = content_sha256(path)
         fmt, result = _read(path, kind, format_name, site, camera_id)
+        cut_line = unterminated_last_line(path)
+        if _file_state(path) != before:
+            # The rows read may not be the bytes hashed: a half-written last line, or
+            # a run id that names other content. Nothing of it loads; once the file
+            # stops changing, a later run loads it whole.
+            raise FormatError("the file changed while it was read (still being "
+                              "written?): nothing loaded, ingest it again once complete")
     except (FormatError, ValueError, OSError, UnicodeError) as exc:
         message = str(exc)
         if isinstance(exc, UnicodeDecodeError):
@@ -247,7 +314,7 @@ def ingest_path(db_path, kind, path, site, sites, *, format_name=None, camera_id
     frame = frame.assign(site_id=routed.to_numpy())
     if not known.all():
         frame = frame[known].reset_index(drop=True)
-    frame, duplicates, qc_notes = _quality_control(result.kind, frame, now)
+    frame, duplicates, qc_notes = _quality_control(result.kind, frame, now, cut_line)
     rejections += duplicates
     report.notes += qc_notes
     identifier = run_id(result.kind, fmt.name, site.id, camera_id, sha)

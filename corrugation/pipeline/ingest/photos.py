@@ -21,10 +21,13 @@ and card readers reset it). A local time skipped by a spring-forward change is r
 one repeated by a fall-back change is read as the first (daylight-time) instant.
 
 Refused, each with a reason naming the file (``line`` None): files that Pillow cannot
-identify as JPEG or PNG or whose header it cannot parse, truncated files (a JPEG must
+identify as JPEG or PNG or whose header it cannot parse, headers declaring more pixels
+than Pillow's decompression-bomb limit, truncated files (a JPEG must
 end with the end-of-image marker ``FF D9``, a PNG with its ``IEND`` chunk), frames
 without a capture time, and exact copies (same SHA-256) of a frame catalogued before
-them in sorted path order (refused files do not count as originals).
+them in sorted path order (refused files do not count as originals). Linked folders
+are not walked into, and a frame that is a symbolic link leading out of the tree is
+refused unread ("a link out of the folder").
 """
 
 import concurrent.futures
@@ -182,6 +185,12 @@ def _inspect(path, zone):
             exif = _exif_time(image)
     except UnidentifiedImageError:
         return {**record, "reason": f"{path}: not a JPEG or PNG image"}
+    # A header declaring more pixels than Pillow's limit (2 x Image.MAX_IMAGE_PIXELS)
+    # is a decompression bomb: refused here, never decoded downstream. Not an OSError,
+    # so it needs its own clause (before, one such frame aborted the whole folder).
+    except Image.DecompressionBombError as error:
+        return {**record, "reason": f"{path}: declared image size too large, a possible "
+                                    f"decompression bomb ({error})"}
     # Malformed or cut headers raise OSError, SyntaxError, ValueError, EOFError or
     # struct.error from the plugins.
     except (OSError, SyntaxError, ValueError, EOFError, struct.error) as error:
@@ -234,19 +243,29 @@ def catalog_photos(root, *, timezone, camera_id=None):
     root = os.path.abspath(root)
     if not os.path.isdir(root):
         raise FormatError(f"{root}: not a directory of frames")
-    images, others = [], 0
-    for folder, _, files in os.walk(root):
+    images, others, links_out = [], 0, []
+    real_root = os.path.realpath(root)
+    for folder, _, files in os.walk(root):  # linked folders are not descended into
         for name in files:
-            if _is_image_name(name):
-                images.append(os.path.join(folder, name))
-            else:
+            if not _is_image_name(name):
                 others += 1
+                continue
+            path = os.path.join(folder, name)
+            if os.path.islink(path) and os.path.commonpath(
+                    [real_root, os.path.realpath(path)]) != real_root:
+                links_out.append(path)
+            else:
+                images.append(path)
     images.sort()
 
     with concurrent.futures.ThreadPoolExecutor(WORKERS) as pool:
         records = list(pool.map(_inspect, images, [zone] * len(images)))
 
-    rows, rejected, first_of = [], [], {}
+    # A frame linked from outside the tree is not read: a drop folder must not make
+    # the night read (and the detector decode) files elsewhere.
+    rows, first_of = [], {}
+    rejected = [Rejection(None, f"{path}: a link out of the folder {root}, not followed")
+                for path in sorted(links_out)]
     for record in records:
         if "reason" in record:
             rejected.append(Rejection(None, record["reason"]))

@@ -273,7 +273,8 @@ def read_grey(path, calibration=None, band_m=ROAD_BAND_M):
     Raises
     ------
     ValueError
-        If the file is missing, empty or not a readable image.
+        If the file is missing, empty or not a readable image, or its header
+        declares more pixels than Pillow's decompression-bomb limit.
     """
     path = pathlib.Path(path)
     try:
@@ -287,12 +288,25 @@ def read_grey(path, calibration=None, band_m=ROAD_BAND_M):
         with Image.open(path) as probe:
             if probe.format == "JPEG":
                 reduction = working_reduction(probe.size, calibration, band_m)
-    except (OSError, ValueError, Image.DecompressionBombError):
+    except Image.DecompressionBombError as exc:
+        # A tiny file whose header declares a huge frame: OpenCV would allocate the
+        # whole frame (up to 1 Gpx) before finding the data missing. Refused unread.
+        raise ValueError(f"declared image size too large, a possible decompression "
+                         f"bomb ({exc})") from None
+    except (OSError, ValueError):
         pass  # OpenCV reads a few formats PIL does not; it has the last word.
-    gray = cv2.imdecode(data, _REDUCED_GREY[reduction])
+    try:
+        gray = cv2.imdecode(data, _REDUCED_GREY[reduction])
+    except cv2.error as exc:  # e.g. more pixels than CV_IO_MAX_IMAGE_PIXELS
+        raise ValueError(f"not a readable image ({_first_line(exc)})") from None
     if gray is None:
         raise ValueError("not a readable image")
     return gray, float(reduction)
+
+
+def _first_line(exc):
+    text = str(exc).strip()
+    return text.splitlines()[-1].strip() if text else type(exc).__name__
 
 
 def analyze_path(path, calibration=None, *, model=None, band_m=ROAD_BAND_M):

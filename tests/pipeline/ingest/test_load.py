@@ -125,7 +125,7 @@ def test_daily_view_aggregates_clean_hours_only(env, tmp_path):
     path = tmp_path / "w.csv"
     rows = [f"2016-01-19T{h:02d}:00:00+09:00,{-1.0 - 0.1 * h:.1f},60,0.5" for h in range(1, 24)]
     rows.append("2016-01-20T00:00:00+09:00,30.0,60,0.5")  # hour 24: a spike
-    path.write_text("observed_at,air_temp_c,snow_depth_cm,snowfall_cm\n" + "\n".join(rows))
+    path.write_text("observed_at,air_temp_c,snow_depth_cm,snowfall_cm\n" + "\n".join(rows) + "\n")
     ingest(env, path, format_name="canonical")
     with store.reader(env[1]) as con:
         row = con.execute("SELECT air_temp_max_c, snowfall_cm, hours, qc_flags FROM "
