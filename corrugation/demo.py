@@ -54,7 +54,8 @@ def run_demo(home, db, *, out=sys.stdout, days=len(sample_season.DAY_STORY),
     """
     from corrugation.flows import nightly as flows
     started = time.perf_counter()
-    home, db = pathlib.Path(home), pathlib.Path(db)
+    # Absolute, so the printed paths and the example query work from anywhere.
+    home, db = pathlib.Path(home).resolve(), pathlib.Path(db).resolve()
     site = sites.get_site(home, DEMO_SITE)
     root = night.drop_folders(home, site).weather.parent
     print(f"generating the sample season into {root} ...", file=out, flush=True)

@@ -19,6 +19,7 @@ def test_a_short_demo_runs_every_night_and_prints_where_things_are(tmp_path):
                          frame_interval_min=60) == 0
     text = out.getvalue()
     assert "reports:" in text and "history:" in text and "corrugation query" in text
+    assert f"--home '{home.resolve()}'" in text
     assert (home / "reports" / demo.DEMO_SITE / "index.html").is_file()
     assert (home / "reports" / demo.DEMO_SITE / "2026-01-12.html").is_file()
     columns, rows = store.query(home / "history.duckdb", demo.EXAMPLE_QUERY)
