@@ -104,9 +104,13 @@ def _dask_address(args):
     if args.dask_address:
         yield args.dask_address
         return
+    import logging
+
     from distributed import LocalCluster
+    # The cluster's start and stop are not the user's business; its errors are.
+    logging.getLogger("distributed").setLevel(logging.WARNING)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
+                      dashboard_address=None, silence_logs=logging.WARNING) as cluster:
         yield cluster.scheduler_address
 
 
