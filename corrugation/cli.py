@@ -477,7 +477,7 @@ def _home_arguments(parser):
 
 def _paths(args):
     from corrugation.pipeline import paths
-    return paths.data_home(args.home), paths.database_path(args.db, args.home)
+    return paths.locations(args.home, args.db)
 
 
 def _print_ingest(report):

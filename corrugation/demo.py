@@ -59,9 +59,9 @@ def run_demo(home, db, *, out=sys.stdout, days=len(sample_season.DAY_STORY),
     site = sites.get_site(home, DEMO_SITE)
     root = night.drop_folders(home, site).weather.parent
     print(f"generating the sample season into {root} ...", file=out, flush=True)
-    season = sample_season.generate_season(root, days=days,
-                                           frame_interval_min=frame_interval_min,
-                                           progress=_frames_progress)
+    season = sample_season.generate_season(
+        root, days=days, frame_interval_min=frame_interval_min,
+        progress=lambda done, total: flows.progress_bar(done, total, "frames"))
     print(f"  {len(season.days)} days, {season.frame_count} frames of "
           f"{len(season.cameras)} cameras; ripples expected on "
           f"{', '.join(d.isoformat() for d in season.ripple_days) or 'no day'}",
@@ -93,15 +93,6 @@ def run_demo(home, db, *, out=sys.stdout, days=len(sample_season.DAY_STORY),
     _print_rows(columns, rows, out)
     print(f"done in {time.perf_counter() - started:.0f} s", file=out)
     return 1 if incomplete else 0
-
-
-def _frames_progress(done, total):
-    width = 30
-    filled = round(width * done / max(total, 1))
-    sys.stderr.write(f"\r  [{'#' * filled}{'.' * (width - filled)}] {done}/{total} frames")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
 
 
 def _quoted(text):

@@ -10,6 +10,7 @@ import json
 import sys
 
 from corrugation.flows import prefect_environment
+from corrugation.pipeline import nightly as night
 from corrugation.pipeline import paths, sites
 
 #: The nightly schedule served by default: 02:00 in each site's own time zone.
@@ -115,14 +116,14 @@ def _dask_address(args):
 
 
 def cmd_nightly(args):
-    home, db = _paths(args)
+    home, db = paths.locations(args.home, args.db)
     prefect_environment(home)
     from corrugation.flows import nightly as flows
     chosen = _sites_to_run(home, args.site)
     summaries = []
     with _dask_address(args) as address:
         for site in chosen:
-            day = args.date or _yesterday(site)
+            day = args.date or night.yesterday(site.timezone)
             summaries.append(_run_night(flows, site.id, day, home, db, args, address))
     if args.json:
         print(json.dumps(summaries, indent=2))
@@ -132,20 +133,14 @@ def cmd_nightly(args):
     return 0 if all(s["complete"] for s in summaries) else 1
 
 
-def _yesterday(site):
-    from corrugation.pipeline import nightly as night
-    return night.yesterday(site.timezone)
-
-
 def _run_night(flows, site_id, day, home, db, args, address):
-    from corrugation.pipeline.nightly import NightBusy
     night_flow = flows.nightly if address is None else flows.nightly.with_options(
         task_runner=flows.dask_runner(address))
     try:
         return night_flow(site_id, day.isoformat(), home=str(home), db=str(db),
                           reports=args.reports, force=args.force,
                           in_process=address is not None)
-    except NightBusy as exc:
+    except night.NightBusy as exc:
         raise UserError(str(exc))
 
 
@@ -167,21 +162,20 @@ def _print_night(summary):
 
 
 def cmd_backfill(args):
-    home, db = _paths(args)
+    home, db = paths.locations(args.home, args.db)
     if args.start > args.end:
         raise UserError(f"--start {args.start.isoformat()} is after --end "
                         f"{args.end.isoformat()}")
     sites.get_site(home, args.site)
     prefect_environment(home)
     from corrugation.flows import nightly as flows
-    from corrugation.pipeline.nightly import NightBusy
     with _dask_address(args) as address:
         try:
             summaries = flows.backfill(args.site, args.start.isoformat(),
                                        args.end.isoformat(), home=str(home), db=str(db),
                                        reports=args.reports, force=args.force,
                                        dask_address=address)
-        except NightBusy as exc:
+        except night.NightBusy as exc:
             raise UserError(str(exc))
     if args.json:
         print(json.dumps(summaries, indent=2))
@@ -197,7 +191,7 @@ def cmd_backfill(args):
 
 
 def cmd_serve(args):
-    home, db = _paths(args)
+    home, db = paths.locations(args.home, args.db)
     prefect_environment(home)
     from corrugation.flows import nightly as flows
     chosen = ([sites.get_site(home, s) for s in args.site] if args.site
@@ -211,14 +205,10 @@ def cmd_serve(args):
 
 
 def cmd_demo(args):
-    home, db = _paths(args)
+    home, db = paths.locations(args.home, args.db)
     prefect_environment(home)
     from corrugation import demo
     return demo.run_demo(home, db, out=sys.stdout)
-
-
-def _paths(args):
-    return paths.data_home(args.home), paths.database_path(args.db, paths.data_home(args.home))
 
 
 

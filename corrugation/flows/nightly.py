@@ -254,15 +254,16 @@ def backfill(site_id: str, start: str, end: str, home: str | None = None,
                   else nightly.with_options(task_runner=dask_runner(dask_address)))
     summaries = []
     for index, day in enumerate(days):
-        _progress_bar(index, len(days), f"{site_id} {day.isoformat()}")
+        progress_bar(index, len(days), f"{site_id} {day.isoformat()}")
         summaries.append(night_flow(site_id, day.isoformat(), home=home, db=db,
                                     reports=reports, force=force,
                                     in_process=dask_address is not None))
-    _progress_bar(len(days), len(days), "done")
+    progress_bar(len(days), len(days), "done")
     return summaries
 
 
-def _progress_bar(done, total, label, width=30):
+def progress_bar(done, total, label, width=30):
+    """Draw a one-line text progress bar on standard error (a newline when done)."""
     filled = round(width * done / max(total, 1))
     sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<32}")
     if done == total:

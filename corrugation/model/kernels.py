@@ -123,6 +123,19 @@ def _spill_behind(z, cell, volume, limit):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _pressed_depth(surface_m, force, compliance, deform_offset, limit):
+    """Depth a contact force presses into a cell (eq. 4), at most to the height
+    limit below it (eq. 5); the lab and road loops share it term for term."""
+    depth = force * compliance
+    if deform_offset:
+        depth += deform_offset
+    floor = surface_m + limit
+    if depth > floor:
+        depth = floor
+    return depth
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _track_loop(z, steps, mass, spring, damping, force_coef, deform_coef,
                   deform_offset, static_pen, limit, dt, deposit_code):
     cells = z.size
@@ -150,12 +163,7 @@ def _track_loop(z, steps, mass, spring, damping, force_coef, deform_coef,
                 revolution_impacts += 1
             in_contact = True
             force = force_coef * penetration
-            depth = force * compliance
-            if deform_offset:
-                depth += deform_offset
-            floor = z[cell] + limit
-            if depth > floor:
-                depth = floor
+            depth = _pressed_depth(z[cell], force, compliance, deform_offset, limit)
             if depth > 0.0:
                 z[cell] -= depth
                 if deposit_code == 0:
@@ -387,12 +395,7 @@ def _road_kernel(z, mass, spring, damping, dt, limit, continues, record, force_c
                     passage_impacts += 1
                 in_contact = True
                 force = force_coef * penetration
-                depth = force * compliance
-                if deform_offset:
-                    depth += deform_offset
-                floor = z[cell] + lim
-                if depth > floor:
-                    depth = floor
+                depth = _pressed_depth(z[cell], force, compliance, deform_offset, lim)
                 if depth > 0.0:
                     z[cell] -= depth
                     _spill_ahead(z, cell + 1, depth, lim)

@@ -191,12 +191,6 @@ def logged_night(db_path, site_id, day):
     return dict(zip(("complete", "missing", "triggered", "risk_level", "report_path"), found))
 
 
-def night_complete(db_path, site_id, day):
-    """Whether the log has a completed night for the site and date."""
-    logged = logged_night(db_path, site_id, day)
-    return bool(logged and logged["complete"])
-
-
 def record_night(db_path, site_id, day, *, complete, missing, triggered, risk_level,
                  report_path):
     """Replace the site-date's row of the run log (``nightly_runs``)."""

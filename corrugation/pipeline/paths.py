@@ -22,6 +22,11 @@ def data_home(home=None):
     return pathlib.Path(base) / "corrugation"
 
 
+def locations(home=None, db=None):
+    """(data home, history database) from the ``--home`` and ``--db`` options."""
+    return data_home(home), database_path(db, home)
+
+
 def database_path(db=None, home=None):
     """The history database file (not created here)."""
     if db:

@@ -89,8 +89,8 @@ def test_a_broken_camera_does_not_lose_the_night(flows, night_home):
     assert summary["triggered"] is True and summary["report"]
     html = (night_home / "reports" / SITE / f"{NIGHT}.html").read_text()
     assert "gate-south" in html
-    assert not night.night_complete(paths.database_path(None, night_home), SITE,
-                                    datetime.date.fromisoformat(NIGHT))
+    assert not night.logged_night(paths.database_path(None, night_home), SITE,
+                                  datetime.date.fromisoformat(NIGHT))["complete"]
 
 
 def test_a_missing_weather_source_is_named_and_the_rest_is_kept(flows, night_home):
