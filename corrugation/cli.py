@@ -226,25 +226,37 @@ def cmd_vehicle_study(args):
         raise UserError(f"--passages must be >= 1, not {args.passages}")
     if not args.speed_kmh > 0:
         raise UserError(f"--speed-kmh must be > 0, not {args.speed_kmh:g}")
+    for name in ("mass_kg", "unsprung_mass_kg"):
+        if not getattr(args, name) > 0:
+            raise UserError(f"--{name.replace('_', '-')} must be > 0")
+    if args.damping_ratio < 0 or args.tyre_stiffness < 0:
+        raise UserError("--damping-ratio and --tyre-stiffness must be >= 0")
     study = suspension.vehicle_study(args.frequency_range, speed_kmh=args.speed_kmh,
                                      points=args.points, passages=args.passages,
-                                     mass_kg=args.mass_kg, damping_ratio=args.damping_ratio)
+                                     mass_kg=args.mass_kg, damping_ratio=args.damping_ratio,
+                                     unsprung_mass_kg=args.unsprung_mass_kg,
+                                     tyre_stiffness_n_per_m=args.tyre_stiffness)
     if args.json:
         _json(study)
         return 0
     print(f"Road vehicle study: {args.mass_kg:g} kg quarter car, damping ratio "
-          f"{args.damping_ratio:g}, {study['speed_kmh']:g} km/h, {args.passages} passages"
-          f" over a {road.RoadParameters().length_m:g} m stretch")
-    print(f"  {'f [Hz]':>7} {'waves':>6} {'wavelength':>11} {'height':>9} "
+          f"{args.damping_ratio:g}, a {args.unsprung_mass_kg:g} kg wheel on a "
+          f"{args.tyre_stiffness / 1e3:g} kN/m tyre, {study['speed_kmh']:g} km/h, "
+          f"{args.passages} passages over a {road.RoadParameters().length_m:g} m stretch")
+    print(f"  {'f [Hz]':>7} {'hop [Hz]':>9} {'waves':>6} {'wavelength':>11} {'height':>9} "
           f"{'acceleration':>14}")
     for p in study["points"]:
         wl = "-" if not math.isfinite(p["wavelength_m"]) else f"{p['wavelength_m']:.2f} m"
-        print(f"  {p['frequency_hz']:>7.2f} {p['wave_number']:>6} {wl:>11} "
+        print(f"  {p['frequency_hz']:>7.2f} {p['wheel_hop_hz']:>9.2f} {p['wave_number']:>6} {wl:>11} "
               f"{p['predicted_height_m'] * 1e3:>6.1f} mm "
               f"{p['vertical_acceleration_m_s2']:>8.1f} m/s^2")
     fit = study["fit"]
     if fit:
         print(f"eq. 8 fit: n = {fit['alpha']:.3f} f^{fit['beta']:.3f} (r2 {fit['r2']:.3f})")
+    hop = study["fit_wheel_hop"]
+    if hop:
+        print(f"  in the wheel-hop frequency: n = {hop['alpha']:.3f} f_hop^{hop['beta']:.3f}"
+              f" (r2 {hop['r2']:.3f})")
     low, high = study["recommended_frequency_hz"]
     print(f"suspension band with the least ripple acceleration: {low:.2f}-{high:.2f} Hz")
     return 0
@@ -268,7 +280,7 @@ def cmd_fit_site(args):
         _json({"site": site.id, "observations": [
             {k: v for k, v in o.items() if k != "vehicles"} for o in fit["observations"]],
             "best": fit["best"], "snow": fit["snow"], "previous": fit["previous"],
-            "written": written})
+            "deformation_fitted": fit["deformation_fitted"], "written": written})
         return 0
     print(f"Snow fit of {site.id} on {len(fit['observations'])} observed ripple day(s)")
     for obs, pred in zip(fit["observations"], fit["best"]["predictions"]):
@@ -280,13 +292,16 @@ def cmd_fit_site(args):
     for key, value in fit["snow"].items():
         print(f"  {key}: {fit['previous'][key]:.4g} -> {value:.4g}")
     print(f"  squared log error {fit['best']['error']:.3f}")
+    if not fit["deformation_fitted"]:
+        print("  deformation coefficient kept: no day has a growth time (every onset "
+              "came before the first qualifying hour, or no traffic was counted)")
     print(f"wrote [snow] of {written}" if written else "not written (--dry-run)")
     return 0
 
 
 def _register_road_commands(sub):
     """The road-mode subcommands: risk, vehicle-study, fit-site."""
-    from corrugation.model import suspension
+    from corrugation.model import road, suspension
     rsk = sub.add_parser(
         "risk", help="a triggered day's simulated ripples, risk level and advice",
         description="Simulate the day's qualifying hours with its traffic on the site's "
@@ -303,12 +318,13 @@ def _register_road_commands(sub):
 
     veh = sub.add_parser(
         "vehicle-study", help="Fig. 14 for a road vehicle: ripples against suspension",
-        description="Sweep a road vehicle's natural frequency (eq. 7), count the "
+        description="Sweep a road vehicle's suspension frequency (eq. 7 of its body), "
+        "simulate the wheel on that suspension and its tyre (wheel hop), count the "
         "ripples it leaves on the default snow, fit eq. 8 (n = alpha f^beta) and give "
         "the suspension band with the lowest ripples.")
     veh.add_argument("--frequency-range", type=_frequency_range, metavar="LOW:HIGH",
                      default=suspension.DEFAULT_FREQUENCY_RANGE_HZ,
-                     help="natural frequencies [Hz] (default 1:5.6, the paper's Fig. 14)")
+                     help="suspension frequencies [Hz] (default 1:5.6, the paper's Fig. 14)")
     veh.add_argument("--speed-kmh", type=_finite, metavar="V",
                      default=suspension.DEFAULT_SPEED_KMH,
                      help=f"vehicle speed [km/h] (default {suspension.DEFAULT_SPEED_KMH:g},"
@@ -317,10 +333,19 @@ def _register_road_commands(sub):
                      help=f"frequencies swept (default {suspension.DEFAULT_POINTS})")
     veh.add_argument("--passages", type=int, default=suspension.DEFAULT_PASSAGES,
                      help=f"passages per frequency (default {suspension.DEFAULT_PASSAGES})")
-    veh.add_argument("--mass-kg", type=_finite, default=300.0,
-                     help="quarter-car sprung mass [kg] (default 300, a car)")
+    veh.add_argument("--mass-kg", type=_finite, default=road.REFERENCE_SPRUNG_MASS_KG,
+                     help="quarter-car sprung mass [kg] (default "
+                     f"{road.REFERENCE_SPRUNG_MASS_KG:g}, a car)")
     veh.add_argument("--damping-ratio", type=_finite, default=0.3,
                      help="suspension damping ratio [-] (default 0.3)")
+    veh.add_argument("--unsprung-mass-kg", type=_finite,
+                     default=road.REFERENCE_UNSPRUNG_MASS_KG,
+                     help="unsprung mass of a wheel [kg] (default "
+                     f"{road.REFERENCE_UNSPRUNG_MASS_KG:g})")
+    veh.add_argument("--tyre-stiffness", type=_finite, metavar="N_PER_M",
+                     default=road.REFERENCE_TYRE_STIFFNESS_N_PER_M,
+                     help="tyre vertical stiffness [N/m] (default "
+                     f"{road.REFERENCE_TYRE_STIFFNESS_N_PER_M:g})")
     veh.add_argument("--json", action="store_true", help="print one JSON object")
     veh.set_defaults(handler=cmd_vehicle_study)
 

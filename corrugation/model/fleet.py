@@ -8,9 +8,11 @@ qualifying hour, each of a class drawn by share, with its own frequency and spee
 
 The default fleet (:data:`DEFAULT_FLEET`) is this project's assumption for a campus
 toll gate, not the paper's (the paper gives traffic volumes only): passenger-car
-body-bounce frequencies of 1-1.5 Hz and damping ratios of 0.2-0.4 are the usual
-ranges of ride engineering (Gillespie, *Fundamentals of Vehicle Dynamics*, SAE 1992,
-ch. 5); speeds of 20 km/h are assumed for vehicles slowing at a gate.
+body-bounce frequencies of 1-1.5 Hz, damping ratios of 0.2-0.4, and unsprung masses
+and tyre stiffnesses that put the wheel hop at 10-12 Hz are the usual ranges of ride
+engineering (Gillespie, *Fundamentals of Vehicle Dynamics*, SAE 1992, ch. 5); speeds
+of 20 km/h are assumed for vehicles slowing at a gate. Each vehicle is simulated as
+its wheel (``road.wheel_oscillator``, docs/MODEL.md "Road mode").
 """
 
 import dataclasses
@@ -24,18 +26,23 @@ from corrugation.model import road
 KMH_PER_M_S = 3.6
 
 #: The default fleet (see the module docstring): per class, share of the traffic,
-#: natural frequency and speed as mean and standard deviation, quarter-car sprung
-#: mass [kg] and damping ratio [-].
+#: suspension (body-bounce) frequency and speed as mean and standard deviation,
+#: quarter-car sprung mass [kg], damping ratio [-], unsprung mass of a wheel [kg] and
+#: tyre vertical stiffness [N/m] (a bus: twin rear tyres on a heavy axle).
 DEFAULT_FLEET = {
-    "car": {"share": 0.85, "frequency_hz": {"mean": 1.2, "sd": 0.15},
-            "speed_kmh": {"mean": 20.0, "sd": 5.0}, "mass_kg": 300.0,
-            "damping_ratio": 0.3},
+    "car": {"share": 0.85, "frequency_hz": {"mean": road.REFERENCE_SUSPENSION_HZ, "sd": 0.15},
+            "speed_kmh": {"mean": 20.0, "sd": 5.0},
+            "mass_kg": road.REFERENCE_SPRUNG_MASS_KG, "damping_ratio": 0.3,
+            "unsprung_mass_kg": road.REFERENCE_UNSPRUNG_MASS_KG,
+            "tyre_stiffness_n_per_m": road.REFERENCE_TYRE_STIFFNESS_N_PER_M},
     "van": {"share": 0.10, "frequency_hz": {"mean": 1.5, "sd": 0.2},
             "speed_kmh": {"mean": 20.0, "sd": 5.0}, "mass_kg": 450.0,
-            "damping_ratio": 0.3},
+            "damping_ratio": 0.3, "unsprung_mass_kg": 60.0,
+            "tyre_stiffness_n_per_m": 250_000.0},
     "bus": {"share": 0.05, "frequency_hz": {"mean": 1.5, "sd": 0.2},
             "speed_kmh": {"mean": 15.0, "sd": 4.0}, "mass_kg": 3000.0,
-            "damping_ratio": 0.25},
+            "damping_ratio": 0.25, "unsprung_mass_kg": 400.0,
+            "tyre_stiffness_n_per_m": 1_600_000.0},
 }
 
 #: Draws are kept within this many standard deviations of the mean [-].
@@ -61,13 +68,18 @@ class VehicleClass:
     share : float
         Share of the traffic [-]; shares are normalised over the fleet.
     frequency_mean_hz, frequency_sd_hz : float
-        Natural frequency f of eq. (7): mean and standard deviation [Hz].
+        Suspension (body-bounce) frequency f_s: mean and standard deviation [Hz].
     speed_mean_kmh, speed_sd_kmh : float
         Speed: mean and standard deviation [km/h].
     mass_kg : float
         Quarter-car sprung mass M [kg].
     damping_ratio : float
-        Suspension damping ratio zeta [-]; ``c = 2 zeta sqrt(k M)``.
+        Suspension damping ratio zeta [-]; ``c = 2 zeta sqrt(k_s M)``.
+    unsprung_mass_kg : float, optional
+        Unsprung mass of one wheel [kg] (default ``road.default_unsprung_mass_kg``).
+    tyre_stiffness_n_per_m : float, optional
+        Tyre vertical stiffness [N/m] (default
+        ``road.default_tyre_stiffness_n_per_m``).
     """
 
     name: str
@@ -78,15 +90,24 @@ class VehicleClass:
     speed_sd_kmh: float
     mass_kg: float
     damping_ratio: float
+    unsprung_mass_kg: float = None
+    tyre_stiffness_n_per_m: float = None
 
     def __post_init__(self):
+        if self.unsprung_mass_kg is None and isinstance(self.mass_kg, (int, float)):
+            object.__setattr__(self, "unsprung_mass_kg",
+                               road.default_unsprung_mass_kg(self.mass_kg))
+        if self.tyre_stiffness_n_per_m is None and isinstance(self.mass_kg, (int, float)):
+            object.__setattr__(self, "tyre_stiffness_n_per_m",
+                               road.default_tyre_stiffness_n_per_m(self.mass_kg))
         for name in ("share", "frequency_mean_hz", "frequency_sd_hz", "speed_mean_kmh",
-                     "speed_sd_kmh", "mass_kg", "damping_ratio"):
+                     "speed_sd_kmh", "mass_kg", "damping_ratio", "unsprung_mass_kg",
+                     "tyre_stiffness_n_per_m"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"fleet class {self.name!r}: {name} must be a number "
                                  f">= 0, not {value!r}")
-        for name in ("frequency_mean_hz", "speed_mean_kmh", "mass_kg"):
+        for name in ("frequency_mean_hz", "speed_mean_kmh", "mass_kg", "unsprung_mass_kg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"fleet class {self.name!r}: {name} must be > 0")
 
@@ -117,7 +138,9 @@ def fleet_from_config(table):
                 frequency_sd_hz=spec["frequency_hz"].get("sd", 0.0),
                 speed_mean_kmh=spec["speed_kmh"]["mean"],
                 speed_sd_kmh=spec["speed_kmh"].get("sd", 0.0),
-                mass_kg=spec["mass_kg"], damping_ratio=spec["damping_ratio"]))
+                mass_kg=spec["mass_kg"], damping_ratio=spec["damping_ratio"],
+                unsprung_mass_kg=spec.get("unsprung_mass_kg"),
+                tyre_stiffness_n_per_m=spec.get("tyre_stiffness_n_per_m")))
         except (KeyError, TypeError, AttributeError) as exc:
             raise ValueError(f"fleet class {name!r}: needs share, frequency_hz = {{mean, sd}},"
                              f" speed_kmh = {{mean, sd}}, mass_kg and damping_ratio"
@@ -188,8 +211,9 @@ def day_passages(fleet, vehicles_per_hour, snow, road_params, *, seed=0,
     speed_limit_kmh : float, optional
         Vehicles drawn faster are driven at this speed [km/h].
     frequency_factor : float, optional
-        Multiplies every vehicle's natural frequency [-] (a softer or stiffer
-        suspension across the fleet).
+        Multiplies every vehicle's suspension frequency [-]: softer or stiffer
+        springs across the fleet, each with its damper kept (as the paper's Fig. 14
+        changes k at a fixed c); the wheel hop follows.
 
     Returns
     -------
@@ -213,10 +237,13 @@ def day_passages(fleet, vehicles_per_hour, snow, road_params, *, seed=0,
                                     MIN_SPEED_KMH)
     if speed_limit_kmh is not None:
         v = np.minimum(v, speed_limit_kmh)
-    mass = np.array([c.mass_kg for c in fleet])[cls]
-    zeta = np.array([c.damping_ratio for c in fleet])[cls]
-    out = road.passages(mass, f * frequency_factor, zeta, v / KMH_PER_M_S, snow,
-                        road_params, vehicle_class=cls)
+    def per_vehicle(name):
+        return np.array([getattr(c, name) for c in fleet], dtype=float)[cls]
+    out = road.passages(per_vehicle("mass_kg"), f * frequency_factor,
+                        per_vehicle("damping_ratio"), v / KMH_PER_M_S, snow, road_params,
+                        unsprung_mass_kg=per_vehicle("unsprung_mass_kg"),
+                        tyre_stiffness_n_per_m=per_vehicle("tyre_stiffness_n_per_m"),
+                        damper_frequency_hz=f, vehicle_class=cls)
     return out, scale
 
 

@@ -1,12 +1,27 @@
 """Road mode: vehicles passing over a periodic stretch of snowy road.
 
 The paper's spring-mass model (Zheng et al., eqs. 2-5, Fig. 10) with the rotating
-track unrolled into a periodic stretch of road of length L. Each passage is one
-traversal of the stretch by one vehicle (a quarter car: sprung mass M, suspension
-spring k, damper c, natural frequency eq. 7) at its own speed v. The surface grid is
+track unrolled into a periodic stretch of road of length L. The surface grid is
 fixed (cell length ``ds``) and every vehicle moves one cell per step, so its time
 step is ``dt = ds / v``: the lab kernel's "one cell per step" convention, with the
 step following the speed instead of the speed following the step.
+
+**The oscillator is the wheel.** The lab's seesaw carries a cylinder that "serves to
+simulate a vehicle's wheel": the model's mass is the one that touches the surface.
+On a vehicle that is the unsprung mass m (wheel, tyre, axle), held by the suspension
+spring k_s (to the body) and the tyre k_t, and damped by the suspension damper c_s.
+Its body (sprung mass M, body-bounce frequency f_s = sqrt(k_s / M) / 2 pi of 1-1.5 Hz)
+moves ten times more slowly than the wheel (wheel hop, 10-12 Hz: Gillespie,
+*Fundamentals of Vehicle Dynamics*, SAE 1992, ch. 5), so over the wheel's motion it
+is the fixed frame the lab's spring is attached to (the usual wheel-hop
+approximation of a quarter car). Each passage is then eq. (2) with mass m, spring
+``k = k_s + k_t``, damping c_s and natural frequency (eq. 7) the wheel-hop frequency
+``sqrt(k / m) / 2 pi`` (:func:`wheel_oscillator`). A softer suspension (lower f_s)
+lowers k and so the wheel-hop frequency, the road form of the paper's Fig. 14.
+The wheel-hop mode is what the literature on washboard roads names as the cause
+(the wheel "launched into a vertical oscillation ... lands a short distance ahead"),
+and v / f at 10-12 Hz and 20-60 km/h is the 0.5-1.5 m spacing of real washboard;
+the body bounce would make ripples v / f_s = 4-15 m apart, which nobody has seen.
 
 **The lab mode is the special case** (:func:`lab_passages`): one vehicle with the
 lab's M, k, c, the lab's dt and eq. (5)'s h, passing again and again over a road as
@@ -19,17 +34,24 @@ Snow (:class:`SnowParameters`) replaces the lab's sand. Its defaults are the lab
 Table 2 values carried to a road by a stated similarity (docs/MODEL.md, "Road
 mode"):
 
-* **mass similarity of the contact** (eqs. 3, 4): Â_S / M and A_S / M keep their lab
-  values at a reference quarter-car mass, so a road vehicle whose natural frequency
-  equals the lab oscillator's feels the same contact accelerations per unit
-  penetration (contact frequency sqrt(Â_S / M) / 2 pi = 7.1 Hz) and presses the snow
-  by the same fraction Â_S / A_S = 1/4 of its penetration;
-* **Froude similarity of the height limit** (eq. 5): a vehicle at speed v has the
-  Froude number v / sqrt(g L_F) of the lab track at the speed v sqrt(R / L_F), with
-  L_F the rolling radius of a wheel (the road's length scale, as the track radius R
-  is the rig's); eq. (5) is evaluated at that lab speed (not beyond the rig's top
-  speed of 20 rpm: eq. 5 was never measured beyond it) and the height scales
-  geometrically, by L_F / R.
+* **stiffness similarity of the contact** (eqs. 3, 4): the ratio of the contact
+  coefficient Â_S to the oscillator's spring k is a dimensionless number of the
+  model. Table 2 fixes Â_S = 200 N/m while Fig. 14 sweeps k from 25 to 125 N/m
+  (2.52-5.63 Hz at 0.1 kg), Â_S / k from 8 to 1.6; the road keeps the geometric
+  middle of the lab's range, Â_S / k = 200 / sqrt(25 x 125) = 3.58, at the reference
+  car's wheel (:data:`REFERENCE_WHEEL_STIFFNESS_N_PER_M`), and A_S / Â_S = 4, so the
+  snow is pressed by the same fraction 1/4 of the penetration as the sand;
+* **Froude similarity of the height limit** (eq. 5): eq. (5) has a critical speed,
+  7.4 rpm (0.19 m/s), below which no ripples form; washboard roads have one too,
+  about 8 km/h (Taberlet, Morris and McElwaine, *Phys. Rev. Lett.* 99, 068003,
+  2007, and the literature that cites it). Equal Froude numbers v / sqrt(g L) make
+  critical speeds scale as sqrt(L), so a road vehicle at v is the lab track at the
+  speed of the same ratio to the critical speed, ``7.4 rpm x v / v_c``
+  (:func:`lab_equivalent_rpm`); eq. (5) is evaluated there (not beyond the rig's
+  top speed of 20 rpm: eq. 5 was never measured beyond it) and its height scales
+  geometrically, by the wheel's rolling radius over the track's, 0.3 m / 0.25 m.
+  (Taking the rolling radius as the Froude length instead would put the road's
+  critical speed at 0.8 km/h, where nothing is seen to ripple.)
 """
 
 import dataclasses
@@ -42,61 +64,146 @@ from corrugation.model import kernels, surface, wavenumber
 KERNELS = {"fast": kernels.simulate_road_fast, "reference": kernels.simulate_road_reference}
 
 #: One passage of a vehicle over the road: what the kernels read (the first six
-#: fields) and what it was drawn from (speed, natural frequency, vehicle class).
+#: fields: the oscillator's mass, spring and damping, eq. 2) and what it was drawn
+#: from (speed, the oscillator's natural frequency of eq. 7, the vehicle's
+#: suspension frequency, vehicle class).
 PASSAGE_DTYPE = np.dtype([
     ("mass_kg", np.float64), ("spring_n_per_m", np.float64),
     ("damping_n_s_per_m", np.float64), ("dt_s", np.float64),
     ("height_limit_m", np.float64), ("continues", np.bool_),
-    ("speed_m_s", np.float64), ("frequency_hz", np.float64), ("vehicle_class", np.int64)])
+    ("speed_m_s", np.float64), ("frequency_hz", np.float64),
+    ("suspension_hz", np.float64), ("vehicle_class", np.int64)])
 
 #: Ripple height (crest to trough) of a sine per unit of its rms, 2 sqrt(2) [-]: the
 #: height reported for a simulated road is this times its rms height.
 SINE_HEIGHT_PER_RMS = 2.0 * math.sqrt(2.0)
 
-#: Table 2's oscillator mass [kg], contact-force and deformation coefficients [N/m].
-LAB_MASS_KG = 0.100
+#: Table 2's contact-force and deformation coefficients [N/m].
 LAB_FORCE_COEFFICIENT_N_PER_M = 200.0
 LAB_DEFORMATION_COEFFICIENT_N_PER_M = 800.0
+#: The springs of the paper's frequency sweep (2.52-5.63 Hz at Table 2's 0.1 kg)
+#: [N/m], and their geometric middle, the lab spring of the stiffness similarity.
+LAB_SPRING_RANGE_N_PER_M = (25.0, 125.0)
+LAB_REFERENCE_SPRING_N_PER_M = math.sqrt(LAB_SPRING_RANGE_N_PER_M[0]
+                                         * LAB_SPRING_RANGE_N_PER_M[1])
 #: Standard gravity [m/s^2].
 GRAVITY_M_S2 = 9.80665
 
+#: The reference car of the defaults (assumptions of this project, typical of a
+#: 1,200 kg passenger car: Gillespie 1992, ch. 5): quarter-car sprung mass [kg],
+#: body-bounce frequency [Hz], unsprung mass of one wheel [kg], tyre vertical
+#: stiffness [N/m].
+REFERENCE_SPRUNG_MASS_KG = 300.0
+REFERENCE_SUSPENSION_HZ = 1.2
+REFERENCE_UNSPRUNG_MASS_KG = 40.0
+REFERENCE_TYRE_STIFFNESS_N_PER_M = 180_000.0
 
-def similar_coefficient_n_per_m(lab_coefficient_n_per_m, reference_mass_kg,
-                                lab_mass_kg=LAB_MASS_KG):
-    """A lab contact coefficient carried to a road vehicle by mass similarity.
 
-    ``A_road = A_lab M_ref / M_lab``: the coefficient per unit mass (a squared
-    angular frequency) is kept, so contact accelerations per unit penetration match.
+def suspension_stiffness_n_per_m(sprung_mass_kg, suspension_frequency_hz):
+    """Suspension spring k_s of a body-bounce frequency, eq. (7) solved for k [N/m].
+
+    Parameters
+    ----------
+    sprung_mass_kg : array_like
+        Quarter-car sprung mass M [kg].
+    suspension_frequency_hz : array_like
+        Body-bounce (suspension) natural frequency f_s [Hz].
+    """
+    return np.asarray(sprung_mass_kg, float) * (
+        2.0 * np.pi * np.asarray(suspension_frequency_hz, float)) ** 2
+
+
+#: Stiffness of the reference car's wheel, k_s + k_t [N/m] (197 kN/m).
+REFERENCE_WHEEL_STIFFNESS_N_PER_M = float(
+    suspension_stiffness_n_per_m(REFERENCE_SPRUNG_MASS_KG, REFERENCE_SUSPENSION_HZ)
+    + REFERENCE_TYRE_STIFFNESS_N_PER_M)
+
+
+def similar_coefficient_n_per_m(lab_coefficient_n_per_m,
+                                reference_stiffness_n_per_m=REFERENCE_WHEEL_STIFFNESS_N_PER_M,
+                                lab_spring_n_per_m=LAB_REFERENCE_SPRING_N_PER_M):
+    """A lab contact coefficient carried to a road wheel by stiffness similarity.
+
+    ``A_road = A_lab k_road / k_lab``: the coefficient's ratio to the oscillator's
+    spring is kept (see the module docstring).
 
     Parameters
     ----------
     lab_coefficient_n_per_m : float
         Â_S or A_S of Table 2 [N/m].
-    reference_mass_kg : float
-        Quarter-car sprung mass of the reference vehicle [kg].
-    lab_mass_kg : float, optional
-        Table 2's oscillator mass [kg].
+    reference_stiffness_n_per_m : float, optional
+        Spring of the road oscillator, k_s + k_t of the reference wheel [N/m].
+    lab_spring_n_per_m : float, optional
+        The lab spring it corresponds to [N/m] (default: the geometric middle of
+        the paper's sweep, 55.9 N/m).
 
     Returns
     -------
     float
         The road coefficient [N/m].
     """
-    return lab_coefficient_n_per_m * reference_mass_kg / lab_mass_kg
+    return lab_coefficient_n_per_m * reference_stiffness_n_per_m / lab_spring_n_per_m
 
 
-#: Quarter-car sprung mass of the reference vehicle of the snow defaults [kg]: a
-#: quarter of a 1,200 kg passenger car (assumption; see docs/MODEL.md).
-REFERENCE_QUARTER_MASS_KG = 300.0
+def default_unsprung_mass_kg(sprung_mass_kg):
+    """Unsprung mass of a wheel when a vehicle class does not give it [kg]: the
+    reference car's ratio to the sprung mass (40 / 300)."""
+    return sprung_mass_kg * REFERENCE_UNSPRUNG_MASS_KG / REFERENCE_SPRUNG_MASS_KG
+
+
+def default_tyre_stiffness_n_per_m(sprung_mass_kg):
+    """Tyre vertical stiffness when a vehicle class does not give it [N/m]: the
+    reference car's per kilogram of sprung mass (heavier vehicles carry more or
+    stiffer tyres)."""
+    return sprung_mass_kg * REFERENCE_TYRE_STIFFNESS_N_PER_M / REFERENCE_SPRUNG_MASS_KG
+
+
+def wheel_oscillator(sprung_mass_kg, suspension_frequency_hz, damping_ratio,
+                     unsprung_mass_kg, tyre_stiffness_n_per_m, damper_frequency_hz=None):
+    """The model's oscillator for a vehicle: its wheel on suspension and tyre.
+
+    Parameters
+    ----------
+    sprung_mass_kg : array_like
+        Quarter-car sprung mass M [kg].
+    suspension_frequency_hz : array_like
+        Body-bounce frequency f_s [Hz]; ``k_s = M (2 pi f_s)^2``.
+    damping_ratio : array_like
+        Suspension damping ratio zeta of the body mode [-];
+        ``c_s = 2 zeta sqrt(k_s' M)``, k_s' the spring of ``damper_frequency_hz``.
+    unsprung_mass_kg : array_like
+        Unsprung mass m of one wheel [kg].
+    tyre_stiffness_n_per_m : array_like
+        Tyre vertical stiffness k_t [N/m].
+    damper_frequency_hz : array_like, optional
+        Suspension frequency the damper is sized for [Hz] (default f_s). A spring
+        changed with its damper kept, as the paper's Fig. 14 changes k at a fixed c,
+        gives a different f_s here.
+
+    Returns
+    -------
+    mass_kg, spring_n_per_m, damping_n_s_per_m, frequency_hz : numpy.ndarray
+        m, ``k_s + k_t``, c_s, and the wheel-hop frequency ``sqrt(k / m) / 2 pi``
+        (eq. 7) [kg, N/m, N s/m, Hz].
+    """
+    sprung = np.asarray(sprung_mass_kg, float)
+    k_s = suspension_stiffness_n_per_m(sprung, suspension_frequency_hz)
+    k_damper = (k_s if damper_frequency_hz is None
+                else suspension_stiffness_n_per_m(sprung, damper_frequency_hz))
+    c_s = 2.0 * np.asarray(damping_ratio, float) * np.sqrt(k_damper * sprung)
+    mass = np.asarray(unsprung_mass_kg, float) + 0.0 * sprung
+    spring = k_s + np.asarray(tyre_stiffness_n_per_m, float)
+    return mass, spring, c_s, np.sqrt(spring / mass) / (2.0 * np.pi)
 
 
 @dataclasses.dataclass(frozen=True)
 class SnowParameters:
     """The snow layer of a road: eqs. (3)-(5) with road-scale coefficients.
 
-    Defaults: Table 2's Â_S = 200 N/m and A_S = 800 N/m by mass similarity at a
-    300 kg quarter car (:func:`similar_coefficient_n_per_m`), eq. (5) by Froude
-    similarity with a 0.3 m rolling radius (:func:`snow_height_limit_m`).
+    Defaults: Table 2's Â_S = 200 N/m and A_S = 800 N/m by stiffness similarity at
+    the reference car's wheel (:func:`similar_coefficient_n_per_m`: 705 kN/m and
+    2.82 MN/m), eq. (5) by Froude similarity at an 8 km/h critical speed, its
+    heights scaled by a 0.3 m rolling radius (:func:`snow_height_limit_m`).
 
     Parameters
     ----------
@@ -106,27 +213,33 @@ class SnowParameters:
         Deformation coefficient A_S of eq. (4) [N/m].
     deformation_offset_m : float
         Constant b of eq. (4) [m] (paper: 0).
-    froude_length_m : float
-        Length L_F of the road's Froude number v / sqrt(g L_F) [m]: the rolling
-        radius of a car wheel, 0.3 m (assumption).
+    critical_speed_kmh : float
+        Speed below which the road does not ripple, eq. (5)'s 7.4 rpm on the road
+        [km/h] (default 8: the critical speed of washboard roads, Taberlet et al.
+        2007).
+    wheel_radius_m : float
+        Rolling radius of a wheel, the road's length scale as the track radius is
+        the rig's [m] (default 0.3, a car wheel; assumption): eq. (5)'s heights
+        scale by wheel_radius_m / lab_track_radius_m.
     height_limit_coefficient_m, height_limit_critical_rpm, height_limit_exponent : float
         Eq. (5)'s constants: 0.005 m, 7.4 rpm, 0.68.
     height_limit_factor : float
         Multiplies the height limit [-] (1: the similarity value; ``fit-site`` and
         the ensemble vary it).
     lab_track_radius_m : float
-        The rig's track radius R, the lab's Froude length [m] (Table 2: 0.25).
+        The rig's track radius R [m] (Table 2: 0.25).
     lab_max_rpm : float
         Top speed of the rig [rpm] (paper: up to 20 rpm); eq. (5) is not
         extrapolated beyond it.
     """
 
     force_coefficient_n_per_m: float = similar_coefficient_n_per_m(
-        LAB_FORCE_COEFFICIENT_N_PER_M, REFERENCE_QUARTER_MASS_KG)
+        LAB_FORCE_COEFFICIENT_N_PER_M)
     deformation_coefficient_n_per_m: float = similar_coefficient_n_per_m(
-        LAB_DEFORMATION_COEFFICIENT_N_PER_M, REFERENCE_QUARTER_MASS_KG)
+        LAB_DEFORMATION_COEFFICIENT_N_PER_M)
     deformation_offset_m: float = 0.0
-    froude_length_m: float = 0.3
+    critical_speed_kmh: float = 8.0
+    wheel_radius_m: float = 0.3
     height_limit_coefficient_m: float = 0.005
     height_limit_critical_rpm: float = 7.4
     height_limit_exponent: float = 0.68
@@ -140,7 +253,8 @@ class SnowParameters:
             if not math.isfinite(value):
                 raise ValueError(f"snow {field.name} must be a finite number, not {value}")
         for name in ("force_coefficient_n_per_m", "deformation_coefficient_n_per_m",
-                     "froude_length_m", "lab_track_radius_m", "lab_max_rpm"):
+                     "critical_speed_kmh", "wheel_radius_m", "lab_track_radius_m",
+                     "lab_max_rpm", "height_limit_critical_rpm"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"snow {name} must be > 0, not {getattr(self, name)}")
         for name in ("height_limit_coefficient_m", "height_limit_factor"):
@@ -160,36 +274,35 @@ class SnowParameters:
         return dataclasses.asdict(self)
 
 
-def lab_equivalent_rpm(speed_m_s, froude_length_m, lab_track_radius_m=0.25):
-    """Track speed of equal Froude number v / sqrt(g L) [rpm].
+def lab_equivalent_rpm(speed_m_s, critical_speed_kmh, critical_rpm=7.4):
+    """Track speed of equal Froude number, through the critical speeds [rpm].
 
-    ``v_lab = v sqrt(R / L_F)`` (equal ``v / sqrt(g L)``), as revolutions per minute
-    of the track of radius R.
+    ``rpm = critical_rpm v / v_c``: equal Froude numbers give equal ratios of a
+    speed to the critical speed.
 
     Parameters
     ----------
     speed_m_s : float
         Vehicle speed v [m/s].
-    froude_length_m : float
-        The road's Froude length L_F [m].
-    lab_track_radius_m : float, optional
-        The rig's track radius R [m].
+    critical_speed_kmh : float
+        The road's critical speed v_c [km/h].
+    critical_rpm : float, optional
+        Eq. (5)'s critical track speed [rpm].
 
     Returns
     -------
     float
         [rpm].
     """
-    lab_speed_m_s = speed_m_s * math.sqrt(lab_track_radius_m / froude_length_m)
-    return lab_speed_m_s * 60.0 / (2.0 * math.pi * lab_track_radius_m)
+    return critical_rpm * speed_m_s * 3.6 / critical_speed_kmh
 
 
 def snow_height_limit_m(speed_m_s, snow):
     """Height limit of the snow surface for a vehicle at ``speed_m_s``, eq. (5).
 
     Eq. (5) at the lab speed of equal Froude number (:func:`lab_equivalent_rpm`,
-    capped at the rig's top speed), scaled by L_F / R and by
-    ``snow.height_limit_factor``.
+    capped at the rig's top speed), scaled by ``wheel_radius_m / R`` and by
+    ``snow.height_limit_factor``; 0 (no ripples) below the critical speed.
 
     Parameters
     ----------
@@ -203,11 +316,11 @@ def snow_height_limit_m(speed_m_s, snow):
     float
         h [m], >= 0.
     """
-    rpm = min(lab_equivalent_rpm(speed_m_s, snow.froude_length_m, snow.lab_track_radius_m),
-              snow.lab_max_rpm)
+    rpm = min(lab_equivalent_rpm(speed_m_s, snow.critical_speed_kmh,
+                                 snow.height_limit_critical_rpm), snow.lab_max_rpm)
     lab_h = surface.height_limit_m(rpm, snow.height_limit_coefficient_m,
                                    snow.height_limit_critical_rpm, snow.height_limit_exponent)
-    return lab_h * snow.froude_length_m / snow.lab_track_radius_m * snow.height_limit_factor
+    return lab_h * snow.wheel_radius_m / snow.lab_track_radius_m * snow.height_limit_factor
 
 
 #: Initial roughness of the road's snow [m]: the rms of Table 2's initial sine
@@ -222,11 +335,15 @@ class RoadParameters:
     Parameters
     ----------
     length_m : float
-        Length of the periodic stretch [m] (default 50 m: some ten of the
-        wavelengths the default fleet makes).
+        Length of the periodic stretch [m] (default 20 m: some 25 of the longest
+        ripples the default fleet makes, 0.8 m at 40 km/h, and 50 of those at
+        20 km/h).
     cell_length_m : float
         Surface cell ds [m]; a vehicle at v takes ``dt = ds / v`` per cell
-        (default 5 cm: dt = 9 ms at 20 km/h, near Table 2's 10 ms).
+        (default 8 mm: a dozen cells per ripple of the slowest vehicles, 5 km/h,
+        and ``omega dt < 2`` in contact for a car's wheel at that speed up to four
+        times the default contact coefficient, the widest factor ``fit-site``
+        tries).
     initial_amplitude_m : float
         Amplitude B of an initial sine, eq. (6) [m] (default 0: none).
     initial_wave_number : int
@@ -240,8 +357,8 @@ class RoadParameters:
         Seed of the noise.
     """
 
-    length_m: float = 50.0
-    cell_length_m: float = 0.05
+    length_m: float = 20.0
+    cell_length_m: float = 0.008
     initial_amplitude_m: float = 0.0
     initial_wave_number: int = 0
     noise_m: float = ROAD_ROUGHNESS_M
@@ -295,24 +412,34 @@ def initial_road_profile_m(road, height_limit_m=math.inf):
         height_limit=height_limit_m)
 
 
-def passages(mass_kg, frequency_hz, damping_ratio, speed_m_s, snow, road,
-             vehicle_class=0):
+def passages(sprung_mass_kg, suspension_frequency_hz, damping_ratio, speed_m_s, snow,
+             road, *, unsprung_mass_kg=None, tyre_stiffness_n_per_m=None,
+             damper_frequency_hz=None, vehicle_class=0):
     """Fresh-vehicle passages from per-vehicle properties (arrays or scalars).
+
+    Each vehicle becomes its wheel oscillator (:func:`wheel_oscillator`).
 
     Parameters
     ----------
-    mass_kg : array_like
+    sprung_mass_kg : array_like
         Quarter-car sprung mass M [kg].
-    frequency_hz : array_like
-        Natural frequency f of eq. (7) [Hz]; the spring is ``k = M (2 pi f)^2``.
+    suspension_frequency_hz : array_like
+        Body-bounce (suspension) frequency f_s [Hz].
     damping_ratio : array_like
-        Damping ratio zeta of the suspension [-].
+        Suspension damping ratio zeta [-].
     speed_m_s : array_like
         Speed v [m/s]; the time step is ``ds / v``.
     snow : SnowParameters
         Sets each passage's height limit (eq. 5 by Froude similarity).
     road : RoadParameters
         Sets the cell length.
+    unsprung_mass_kg : array_like, optional
+        Unsprung mass of a wheel [kg] (default :func:`default_unsprung_mass_kg`).
+    tyre_stiffness_n_per_m : array_like, optional
+        Tyre vertical stiffness [N/m] (default :func:`default_tyre_stiffness_n_per_m`).
+    damper_frequency_hz : array_like, optional
+        Suspension frequency each damper is sized for [Hz] (default: the suspension
+        frequency; see :func:`wheel_oscillator`).
     vehicle_class : array_like of int, optional
         Index of each vehicle's fleet class (kept for reports).
 
@@ -321,20 +448,32 @@ def passages(mass_kg, frequency_hz, damping_ratio, speed_m_s, snow, road,
     numpy.ndarray
         Of :data:`PASSAGE_DTYPE`, every passage a new vehicle.
     """
-    mass, f, zeta, v, cls = np.broadcast_arrays(
-        np.asarray(mass_kg, float), np.asarray(frequency_hz, float),
+    sprung = np.asarray(sprung_mass_kg, float)
+    unsprung = (default_unsprung_mass_kg(sprung) if unsprung_mass_kg is None
+                else unsprung_mass_kg)
+    tyre = (default_tyre_stiffness_n_per_m(sprung) if tyre_stiffness_n_per_m is None
+            else tyre_stiffness_n_per_m)
+    f_s = np.asarray(suspension_frequency_hz, float)
+    sprung, f_s, f_d, zeta, v, m_u, k_t, cls = np.broadcast_arrays(
+        sprung, f_s, f_s if damper_frequency_hz is None
+        else np.asarray(damper_frequency_hz, float),
         np.asarray(damping_ratio, float), np.asarray(speed_m_s, float),
+        np.asarray(unsprung, float), np.asarray(tyre, float),
         np.asarray(vehicle_class, np.int64))
-    if np.any(~np.isfinite(mass) | (mass <= 0)) or np.any(~np.isfinite(f) | (f <= 0)):
-        raise ValueError("vehicle masses and natural frequencies must be > 0")
-    if np.any(~np.isfinite(v) | (v <= 0)) or np.any(~np.isfinite(zeta) | (zeta < 0)):
-        raise ValueError("vehicle speeds must be > 0 and damping ratios >= 0")
-    out = np.zeros(mass.size, dtype=PASSAGE_DTYPE)
+    for name, values in (("sprung masses", sprung), ("suspension frequencies", f_s),
+                         ("damper frequencies", f_d), ("unsprung masses", m_u),
+                         ("speeds", v)):
+        if np.any(~np.isfinite(values) | (values <= 0)):
+            raise ValueError(f"vehicle {name} must be > 0")
+    if np.any(~np.isfinite(zeta) | (zeta < 0)) or np.any(~np.isfinite(k_t) | (k_t < 0)):
+        raise ValueError("vehicle damping ratios and tyre stiffnesses must be >= 0")
+    mass, spring, damping, frequency = wheel_oscillator(sprung, f_s, zeta, m_u, k_t, f_d)
+    out = np.zeros(sprung.size, dtype=PASSAGE_DTYPE)
     out["mass_kg"] = mass.ravel()
-    out["frequency_hz"] = f.ravel()
-    out["spring_n_per_m"] = out["mass_kg"] * (2.0 * np.pi * out["frequency_hz"]) ** 2
-    out["damping_n_s_per_m"] = 2.0 * zeta.ravel() * np.sqrt(out["spring_n_per_m"]
-                                                           * out["mass_kg"])
+    out["spring_n_per_m"] = spring.ravel()
+    out["damping_n_s_per_m"] = damping.ravel()
+    out["frequency_hz"] = frequency.ravel()
+    out["suspension_hz"] = f_s.ravel()
     out["speed_m_s"] = v.ravel()
     out["dt_s"] = road.cell_m / out["speed_m_s"]
     out["height_limit_m"] = [snow_height_limit_m(s, snow) for s in out["speed_m_s"]]
@@ -371,6 +510,7 @@ def lab_passages(params):
     out["continues"][0] = False
     out["speed_m_s"] = params.track_speed_m_s
     out["frequency_hz"] = params.natural_frequency_hz
+    out["suspension_hz"] = params.natural_frequency_hz
     return out
 
 
@@ -459,10 +599,10 @@ def simulate_road(passages_array, snow=None, road=None, *, initial_profile_m=Non
     snow : SnowParameters, optional
         Default: the similarity defaults.
     road : RoadParameters, optional
-        Default: a 50 m stretch of 5 cm cells.
+        Default: a 20 m stretch of 8 mm cells.
     initial_profile_m : numpy.ndarray, optional
         Initial surface (default :func:`initial_road_profile_m`, clipped to the
-        first passage's height limit); its size sets the number of cells.
+        largest height limit of the passages); its size sets the number of cells.
     passage_scale : float, optional
         Real passages per simulated passage (>= 1). Each simulated passage presses
         the snow as much as ``passage_scale`` passages would: A_S of eq. (4) is
@@ -490,7 +630,9 @@ def simulate_road(passages_array, snow=None, road=None, *, initial_profile_m=Non
         raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, not {kernel!r}")
     check_stability(passages_array, snow)
     if initial_profile_m is None:
-        z0 = initial_road_profile_m(road, float(passages_array["height_limit_m"][0]))
+        # The snow's roughness is bounded by what the fastest vehicle's limit holds
+        # (the lab's single speed clips it to its own h).
+        z0 = initial_road_profile_m(road, float(passages_array["height_limit_m"].max()))
         cell = road.cell_m
     else:
         z0 = np.asarray(initial_profile_m, dtype=float)

@@ -1,17 +1,21 @@
 """The paper's Fig. 14 for a road vehicle: ripples against suspension frequency.
 
-One vehicle type (mass, damping ratio, speed) passes again and again over the road
-(every passage a new vehicle of the same kind); its natural frequency (eq. 7) is
-swept, the wave number and height of the ripples it leaves are counted, and eq. (8),
-``n = alpha f^beta``, is fitted.
+One vehicle type (masses, damping ratio, tyre, speed) passes again and again over
+the road (every passage a new vehicle of the same kind); its suspension frequency
+f_s is swept, the wave number and height of the ripples it leaves are counted, and
+eq. (8), ``n = alpha f^beta``, is fitted to f_s. As in the paper, the spring
+changes and the damper stays (sized for the reference car's 1.2 Hz at the given
+damping ratio). The simulated oscillator is the
+vehicle's wheel (``road.wheel_oscillator``): a stiffer suspension raises the wheel-hop
+frequency, as a stiffer spring raises the lab oscillator's.
 
 The paper's conclusion is that a softer suspension makes fewer ripples (its
 criterion is the wave number alone, with the final height "nearly identical" across
-f). On a road with a real suspension's damping the heights differ too (a stiffer
-car's ripples grow more slowly), so the band recommended here minimises what a
-driver feels of both, the vertical acceleration amplitude the ripples impose at the
-study speed, ``a = (H / 2) (2 pi v / lambda)^2`` [m/s^2] (H the crest-to-trough
-height, lambda the wavelength): fewer, longer ripples and lower ones both lower it.
+f). On a road with a real suspension's damping the heights differ too, so the band
+recommended here minimises what a driver feels of both, the vertical acceleration
+amplitude the ripples impose at the study speed, ``a = (H / 2) (2 pi v / lambda)^2``
+[m/s^2] (H the crest-to-trough height, lambda the wavelength): fewer, longer ripples
+and lower ones both lower it.
 """
 
 import numpy as np
@@ -55,25 +59,36 @@ def vertical_acceleration_m_s2(height_m, wavelength_m, speed_m_s):
     return 0.5 * height_m * (2.0 * np.pi * speed_m_s / wavelength_m) ** 2
 
 
-def study_point(frequency_hz, *, speed_kmh=DEFAULT_SPEED_KMH, mass_kg=300.0,
-                damping_ratio=0.3, snow=None, road_params=None, passages=DEFAULT_PASSAGES,
-                seeds=DEFAULT_SEEDS):
+def study_point(frequency_hz, *, speed_kmh=DEFAULT_SPEED_KMH,
+                mass_kg=road.REFERENCE_SPRUNG_MASS_KG, damping_ratio=0.3,
+                unsprung_mass_kg=road.REFERENCE_UNSPRUNG_MASS_KG,
+                tyre_stiffness_n_per_m=road.REFERENCE_TYRE_STIFFNESS_N_PER_M,
+                damper_frequency_hz=road.REFERENCE_SUSPENSION_HZ, snow=None,
+                road_params=None, passages=DEFAULT_PASSAGES, seeds=DEFAULT_SEEDS):
     """Ripples left by ``passages`` vehicles of one kind (mean over seeds).
 
     Parameters
     ----------
     frequency_hz : float
-        Natural frequency f of eq. (7) [Hz].
+        Suspension (body-bounce) frequency f_s [Hz].
     speed_kmh : float, optional
         Speed [km/h].
     mass_kg : float, optional
-        Quarter-car sprung mass [kg].
+        Quarter-car sprung mass [kg] (default: the reference car's 300 kg).
     damping_ratio : float, optional
-        Damping ratio [-].
+        Suspension damping ratio [-].
+    unsprung_mass_kg : float, optional
+        Unsprung mass of a wheel [kg].
+    tyre_stiffness_n_per_m : float, optional
+        Tyre vertical stiffness [N/m].
+    damper_frequency_hz : float, optional
+        Suspension frequency the damper is sized for [Hz] (default the reference
+        car's 1.2 Hz): the sweep changes the spring and keeps the damper, as the
+        paper's Fig. 14 changes k at a fixed c.
     snow : road.SnowParameters, optional
         Default: the similarity defaults.
     road_params : road.RoadParameters, optional
-        Default: the 50 m stretch.
+        Default: the 20 m stretch.
     passages : int, optional
         Number of passages.
     seeds : int, optional
@@ -82,14 +97,18 @@ def study_point(frequency_hz, *, speed_kmh=DEFAULT_SPEED_KMH, mass_kg=300.0,
     Returns
     -------
     dict
-        ``frequency_hz``, ``wave_number`` (median waves on the stretch),
-        ``wavelength_m`` (stretch / waves), ``predicted_height_m`` (mean ripple
-        height after the last passage), ``vertical_acceleration_m_s2``.
+        ``frequency_hz``, ``wheel_hop_hz`` (the simulated wheel's natural frequency,
+        eq. 7), ``wave_number`` (median waves on the stretch), ``wavelength_m``
+        (stretch / waves), ``predicted_height_m`` (mean ripple height after the
+        last passage), ``vertical_acceleration_m_s2``.
     """
     snow = snow or road.SnowParameters()
     road_params = road_params or road.RoadParameters()
     speed_m_s = speed_kmh / fleet_model.KMH_PER_M_S
-    one = road.passages(mass_kg, frequency_hz, damping_ratio, speed_m_s, snow, road_params)
+    one = road.passages(mass_kg, frequency_hz, damping_ratio, speed_m_s, snow, road_params,
+                        unsprung_mass_kg=unsprung_mass_kg,
+                        tyre_stiffness_n_per_m=tyre_stiffness_n_per_m,
+                        damper_frequency_hz=damper_frequency_hz)
     waves, heights = [], []
     for seed in range(seeds):
         run = road.simulate_road(np.repeat(one, passages), snow,
@@ -99,8 +118,8 @@ def study_point(frequency_hz, *, speed_kmh=DEFAULT_SPEED_KMH, mass_kg=300.0,
     n = int(np.median(waves))
     wavelength = road_params.length_m / n if n else float("inf")
     height = float(np.mean(heights))
-    return {"frequency_hz": float(frequency_hz), "wave_number": n,
-            "wavelength_m": wavelength, "predicted_height_m": height,
+    return {"frequency_hz": float(frequency_hz), "wheel_hop_hz": float(one["frequency_hz"][0]),
+            "wave_number": n, "wavelength_m": wavelength, "predicted_height_m": height,
             "vertical_acceleration_m_s2": float(
                 vertical_acceleration_m_s2(height, wavelength, speed_m_s))}
 
@@ -142,7 +161,7 @@ def vehicle_study(frequency_range_hz=DEFAULT_FREQUENCY_RANGE_HZ, *,
     Parameters
     ----------
     frequency_range_hz : tuple of float, optional
-        Lowest and highest natural frequency [Hz].
+        Lowest and highest suspension frequency [Hz].
     speed_kmh : float, optional
         Vehicle speed [km/h].
     points : int, optional
@@ -152,15 +171,18 @@ def vehicle_study(frequency_range_hz=DEFAULT_FREQUENCY_RANGE_HZ, *,
     progress : callable, optional
         ``progress(done, total)``.
     **kwargs
-        ``mass_kg``, ``damping_ratio``, ``snow``, ``road_params``, ``passages``,
-        ``seeds`` of :func:`study_point`.
+        ``mass_kg``, ``damping_ratio``, ``unsprung_mass_kg``,
+        ``tyre_stiffness_n_per_m``, ``snow``, ``road_params``, ``passages``, ``seeds``
+        of :func:`study_point`.
 
     Returns
     -------
     dict
         ``points`` (list of :func:`study_point` dicts), ``fit`` (``alpha``, ``beta``,
-        ``r2`` of eq. 8 over the rippled points, or None), ``recommended_frequency_hz``
-        ([low, high]), ``speed_kmh``.
+        ``r2`` of eq. 8 in the suspension frequency over the rippled points, or
+        None), ``fit_wheel_hop`` (eq. 8 in the wheel-hop frequency, the simulated
+        oscillator's own, as the paper fits its oscillator's),
+        ``recommended_frequency_hz`` ([low, high]), ``speed_kmh``.
     """
     low, high = frequency_range_hz
     if not 0 < low < high:
@@ -173,10 +195,13 @@ def vehicle_study(frequency_range_hz=DEFAULT_FREQUENCY_RANGE_HZ, *,
     rows = ordered_map(lambda f: study_point(f, speed_kmh=speed_kmh, **kwargs),
                        frequencies, workers=workers, progress=progress)
     rippled = [p for p in rows if p["wave_number"] > 0]
-    try:
-        fit = powerlaw.fit_power_law([p["frequency_hz"] for p in rippled],
-                                     [p["wave_number"] for p in rippled])
-    except ValueError:
-        fit = None
-    return {"points": rows, "fit": fit, "recommended_frequency_hz": recommended_band(rows),
-            "speed_kmh": float(speed_kmh)}
+
+    def eq8(key):
+        try:
+            return powerlaw.fit_power_law([p[key] for p in rippled],
+                                          [p["wave_number"] for p in rippled])
+        except ValueError:
+            return None
+    return {"points": rows, "fit": eq8("frequency_hz"),
+            "fit_wheel_hop": eq8("wheel_hop_hz"),
+            "recommended_frequency_hz": recommended_band(rows), "speed_kmh": float(speed_kmh)}

@@ -47,7 +47,7 @@ from corrugation.pipeline import conditions, paths, sites, store
 RISK_LEVELS = ("none", "low", "moderate", "high")
 RIPPLES_SEEN, CLEAN_ROAD, NO_CAMERA = "ripples seen", "clean road", "no camera data"
 #: Version of the road model and risk rules stored with each row.
-MODEL_VERSION = "road-risk-1"
+MODEL_VERSION = "road-risk-2"
 #: A day's prediction is moderate from this share of the hazard height on [-].
 MODERATE_SHARE = 0.5
 #: Points of the stored growth curve (evenly spaced in passages).
@@ -73,6 +73,11 @@ def site_fleet(site):
 def site_snow(site):
     """The site's snow parameters (``[snow]`` over the similarity defaults)."""
     values = {k: float(v) for k, v in site.snow.items() if k != "uncertainty"}
+    known = road.SnowParameters.__dataclass_fields__
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ValueError(f"site {site.id}: [snow]: unknown field {', '.join(unknown)} "
+                         f"(known: {', '.join(known)})")
     try:
         return road.SnowParameters(**values)
     except TypeError as exc:
@@ -359,20 +364,35 @@ def advice(site, vehicles, seed, *, members=None, progress=None):
             progress(i + 1, len(variants))
     base = summarize_members(runs["baseline"], hazard)["height_m"]
     out = []
-    mean_f = fleet.reference_vehicle(fleet_mix).frequency_mean_hz
+    typical = fleet.reference_vehicle(fleet_mix)
+
+    def wheel_hop_hz(factor):
+        return float(road.wheel_oscillator(
+            typical.mass_kg, typical.frequency_mean_hz * factor, typical.damping_ratio,
+            typical.unsprung_mass_kg, typical.tyre_stiffness_n_per_m,
+            typical.frequency_mean_hz)[3])
     for factor in cfg["frequency_factors"]:
         softer = factor < 1.0
         out.append(_variant(
             f"frequency x{factor:g}", "softer suspension" if softer else "stiffer suspension",
             runs[f"frequency x{factor:g}"], base, members, hazard,
-            f"every vehicle's natural frequency x{factor:g} (a {mean_f:g} Hz "
-            f"{fleet.reference_vehicle(fleet_mix).name} to {mean_f * factor:.2f} Hz)",
+            f"every vehicle's suspension spring to x{factor:g} of its frequency, dampers "
+            f"kept (a {typical.frequency_mean_hz:g} Hz {typical.name} to "
+            f"{typical.frequency_mean_hz * factor:.2f} Hz; its wheel hop "
+            f"{wheel_hop_hz(1.0):.1f} to {wheel_hop_hz(factor):.1f} Hz)",
             frequency_factor=float(factor)))
+    # Eq. (5)'s ceiling: crest to trough, the surface stays within [-h, h].
+    ceiling_typical = 2.0 * snow.height_limit_m(typical.speed_mean_kmh / fleet.KMH_PER_M_S)
     for limit in cfg["speed_limits_kmh"]:
+        ceiling = 2.0 * snow.height_limit_m(limit / fleet.KMH_PER_M_S)
         out.append(_variant(f"speed limit {limit:g} km/h", "speed limit",
                             runs[f"speed limit {limit:g} km/h"], base, members, hazard,
-                            f"vehicles faster than {limit:g} km/h slowed to it",
-                            speed_limit_kmh=float(limit)))
+                            f"vehicles faster than {limit:g} km/h slowed to it (height "
+                            f"ceiling of eq. 5 {ceiling * 1e3:.0f} mm against "
+                            f"{ceiling_typical * 1e3:.0f} mm at {typical.speed_mean_kmh:g} "
+                            "km/h; slower vehicles hit more ripples per metre, so the "
+                            "ripples come sooner)",
+                            speed_limit_kmh=float(limit), height_ceiling_m=ceiling))
     out.append(_variant("traffic regulation", "traffic regulation",
                         runs["traffic regulation"], base, members, hazard,
                         f"{cfg['traffic_reduction']:.0%} fewer vehicles in the "

@@ -19,10 +19,11 @@ optional tables, each defaulting to documented values:
 
 * ``[fleet.<class>]``: the fleet mix, one table per vehicle class, e.g.
   ``[fleet.car] share = 0.85, frequency_hz = {mean = 1.2, sd = 0.15},
-  speed_kmh = {mean = 20.0, sd = 5.0}, mass_kg = 300.0, damping_ratio = 0.3``
-  (default ``model.fleet.DEFAULT_FLEET``: cars, vans, buses);
+  speed_kmh = {mean = 20.0, sd = 5.0}, mass_kg = 300.0, damping_ratio = 0.3,
+  unsprung_mass_kg = 40.0, tyre_stiffness_n_per_m = 180000.0`` (the last two
+  optional; default ``model.fleet.DEFAULT_FLEET``: cars, vans, buses);
 * ``[snow]``: fields of ``model.road.SnowParameters`` (``force_coefficient_n_per_m``,
-  ``deformation_coefficient_n_per_m``, ``froude_length_m``, ``height_limit_factor``...;
+  ``deformation_coefficient_n_per_m``, ``critical_speed_kmh``, ``wheel_radius_m``, ``height_limit_factor``...;
   defaults from the lab by similarity; ``corrugation fit-site`` writes them), and
   ``[snow.uncertainty]``: field = [low, high] factors of the ensemble
   (default ``model.ensemble.DEFAULT_UNCERTAINTY``);
@@ -81,6 +82,8 @@ DEFAULT_THRESHOLDS = {
 #: Keys of a ``[fleet.<class>]`` table: distributions ({mean, sd}) and numbers.
 FLEET_DISTRIBUTION_KEYS = ("frequency_hz", "speed_kmh")
 FLEET_NUMBER_KEYS = ("share", "mass_kg", "damping_ratio")
+#: Keys a ``[fleet.<class>]`` table may give (else scaled from the sprung mass).
+FLEET_OPTIONAL_NUMBER_KEYS = ("unsprung_mass_kg", "tyre_stiffness_n_per_m")
 
 #: Keys of DEFAULT_THRESHOLDS that are this project's choices rather than the paper's.
 PROJECT_THRESHOLD_KEYS = ("min_trigger_hours", "snow_decline_window_hours")
@@ -97,8 +100,9 @@ DEFAULT_RISK = {
     # (model.fleet.DEFAULT_MAX_PASSAGES).
     "max_simulated_passages": 1500,
     # The periodic stretch simulated [m] and its cells [m].
-    "road_length_m": 50.0,
-    "cell_length_m": 0.05,
+    # (model.road.RoadParameters: 20 m, 8 mm cells).
+    "road_length_m": 20.0,
+    "cell_length_m": 0.008,
     # Advice variants: fleet-wide suspension frequency factors [-], speed limits
     # [km/h], and the share of traffic a regulation removes [-].
     "frequency_factors": [0.7, 0.85, 1.15, 1.3],
@@ -212,6 +216,9 @@ def _road_tables(path, data):
                 raise ValueError(f"{path}: fleet.{name}.{key} must be {{mean = ..., sd = ...}}")
         for key in FLEET_NUMBER_KEYS:
             if not _is_number(spec.get(key)):
+                raise ValueError(f"{path}: fleet.{name}.{key} must be a number")
+        for key in FLEET_OPTIONAL_NUMBER_KEYS:
+            if key in spec and not _is_number(spec[key]):
                 raise ValueError(f"{path}: fleet.{name}.{key} must be a number")
     snow = data.get("snow", {})
     if not isinstance(snow, dict):

@@ -3,12 +3,14 @@
 The observations are the cameras' ripple days (view ``ripple_days``) with an onset:
 
 * the **wavelength** (``wavelength_m``, calibrated cameras): the model's wavelength is
-  set mostly by the contact coefficient Â_S of eq. (3), which stiffens the vehicle
-  in contact (docs/MODEL.md: n is set by Â_S);
+  set by the traffic's speeds and wheel-hop frequencies (about 0.8 v / f_hop) and,
+  of the snow's parameters, mostly by the contact coefficient Â_S of eq. (3), which
+  stiffens the wheel in contact;
 * the **growth**: the passages from the start of the day's qualifying hours to the
   onset (from ``traffic_hourly``), against the passages the model needs to reach
   :data:`VISIBLE_HEIGHT_M`; growth is set mostly by the deformation coefficient A_S
-  of eq. (4), which scales how much snow each contact moves.
+  of eq. (4), which scales how much snow each contact moves. Without any growth time
+  (an onset before the first qualifying hour, or no traffic counts) A_S is kept.
 
 :func:`fit_site` searches a grid of factors on the site's two coefficients, runs a
 small seeded ensemble per observed day and grid point, and keeps the point with the
@@ -106,7 +108,8 @@ def fit_site(db_path, site, *, factors=DEFAULT_FACTORS, members=DEFAULT_MEMBERS,
     dict
         ``observations``, ``grid`` (per point: factors, error, predictions),
         ``best`` (the point), ``snow`` (fitted ``force_coefficient_n_per_m`` and
-        ``deformation_coefficient_n_per_m``), ``previous`` (the values before).
+        ``deformation_coefficient_n_per_m``), ``previous`` (the values before),
+        ``deformation_fitted`` (False when no day has a growth time: A_S is kept).
 
     Raises
     ------
@@ -124,7 +127,10 @@ def fit_site(db_path, site, *, factors=DEFAULT_FACTORS, members=DEFAULT_MEMBERS,
     fleet_mix = risk.site_fleet(site)
     max_passages = int(site.risk["max_simulated_passages"])
     grid = []
-    points = [(a, b) for a in factors for b in factors]
+    # Without a growth time nothing constrains A_S: keep it rather than let the
+    # wavelength's weak dependence on it move it.
+    growth_seen = any(o["passages_to_onset"] for o in observed)
+    points = [(a, b) for a in factors for b in (factors if growth_seen else (1.0,))]
     for done, (force_factor, deform_factor) in enumerate(points, start=1):
         trial = snow.replace(
             force_coefficient_n_per_m=snow.force_coefficient_n_per_m * force_factor,
@@ -164,7 +170,8 @@ def fit_site(db_path, site, *, factors=DEFAULT_FACTORS, members=DEFAULT_MEMBERS,
             snow.deformation_coefficient_n_per_m * best["deformation_factor"]}
     previous = {k: getattr(snow, k) for k in fitted}
     return {"observations": observed, "grid": grid, "best": best, "snow": fitted,
-            "previous": previous, "visible_height_m": visible_height_m}
+            "previous": previous, "visible_height_m": visible_height_m,
+            "deformation_fitted": growth_seen}
 
 
 def _first_passage(member, height_m):

@@ -77,13 +77,26 @@ def test_snow_is_conserved_on_the_road():
 
 
 def test_more_waves_at_higher_natural_frequency():
-    """Fig. 14 on a road: a stiffer suspension leaves more, shorter ripples."""
+    """Fig. 14 on a road: a stiffer spring (same damper) leaves more, shorter ripples."""
     snow, rp = road.SnowParameters(), road.RoadParameters()
     waves = []
     for f in (1.0, 2.5, 5.0):
-        passages = np.repeat(road.passages(300.0, f, 0.3, 20 / 3.6, snow, rp), 250)
+        passages = np.repeat(road.passages(300.0, f, 0.3, 20 / 3.6, snow, rp,
+                                           damper_frequency_hz=1.2), 250)
         waves.append(road.simulate_road(passages, snow, rp).wave_number)
     assert waves[0] < waves[1] < waves[2]
+
+
+@pytest.mark.parametrize("speed_kmh", [20.0, 40.0])
+def test_road_ripples_are_washboard_spaced(speed_kmh):
+    """The default car leaves ripples about v / f_hop apart, within 0.2-1.5 m."""
+    snow, rp = road.SnowParameters(), road.RoadParameters()
+    one = road.passages(300.0, 1.2, 0.3, speed_kmh / 3.6, snow, rp)
+    run = road.simulate_road(np.repeat(one, 300), snow, rp)
+    ideal = speed_kmh / 3.6 / float(one["frequency_hz"][0])
+    assert 0.2 < run.wavelength_m < 1.5
+    assert 0.6 * ideal < run.wavelength_m < 1.2 * ideal
+    assert run.height_per_passage_m[-1] > 3 * run.height_per_passage_m[0]
 
 
 def test_fresh_vehicles_differ_from_one_vehicle_continuing():
@@ -98,29 +111,33 @@ def test_fresh_vehicles_differ_from_one_vehicle_continuing():
     assert not np.array_equal(a.final_profile_m, b.final_profile_m)
 
 
-def test_default_snow_is_table_2_by_mass_similarity():
-    """Â_S/M and A_S/M keep the lab's values at a 300 kg quarter car."""
+def test_default_snow_is_table_2_by_stiffness_similarity():
+    """Â_S/k keeps the lab's ratio at the middle of Fig. 14's springs; A_S/Â_S = 4."""
     snow = road.SnowParameters()
-    assert snow.force_coefficient_n_per_m / road.REFERENCE_QUARTER_MASS_KG == pytest.approx(
-        200.0 / 0.1)
+    k_car = 300.0 * (2 * math.pi * 1.2) ** 2 + 180_000.0
+    assert snow.force_coefficient_n_per_m / k_car == pytest.approx(
+        200.0 / math.sqrt(25.0 * 125.0))
     assert snow.deformation_coefficient_n_per_m / snow.force_coefficient_n_per_m == 4.0
 
 
-@pytest.mark.parametrize("speed_kmh, expected_rpm", [(0.5, 4.843), (1.0, 9.686)])
-def test_equal_froude_lab_speed(speed_kmh, expected_rpm):
-    """v_lab = v sqrt(R / L_F): 1 km/h on a 0.3 m wheel is 9.69 rpm on the 0.25 m track."""
-    rpm = road.lab_equivalent_rpm(speed_kmh / 3.6, 0.3, 0.25)
-    assert rpm == pytest.approx(expected_rpm, rel=0.01)
+@pytest.mark.parametrize("speed_kmh, critical_kmh, expected_rpm", [
+    (8.0, 8.0, 7.4), (16.0, 8.0, 14.8), (10.0, 5.0, 14.8)])
+def test_equal_froude_lab_speed(speed_kmh, critical_kmh, expected_rpm):
+    """Equal Froude numbers: equal ratios to the critical speed (7.4 rpm in the lab)."""
+    rpm = road.lab_equivalent_rpm(speed_kmh / 3.6, critical_kmh)
+    assert rpm == pytest.approx(expected_rpm)
 
 
 def test_height_limit_follows_eq_5_and_stops_at_the_rigs_top_speed():
-    """Below the critical Froude number no ripple; above, eq. 5 capped at 20 rpm."""
+    """Below the critical speed no ripple; above, eq. 5 capped at 20 rpm."""
     snow = road.SnowParameters()
-    assert road.snow_height_limit_m(0.1, snow) == 0.0
+    assert road.snow_height_limit_m(7.9 / 3.6, snow) == 0.0
+    assert road.snow_height_limit_m(16.0 / 3.6, snow) == pytest.approx(
+        surface.height_limit_m(14.8) * 0.3 / 0.25)
     top = surface.height_limit_m(20.0) * 0.3 / 0.25
-    assert road.snow_height_limit_m(5.0, snow) == pytest.approx(top)
+    assert road.snow_height_limit_m(10.0, snow) == pytest.approx(top)
     assert road.snow_height_limit_m(20.0, snow) == pytest.approx(top)
-    assert road.snow_height_limit_m(5.0, snow.replace(height_limit_factor=0.5)) == \
+    assert road.snow_height_limit_m(10.0, snow.replace(height_limit_factor=0.5)) == \
         pytest.approx(top / 2)
 
 
@@ -151,7 +168,7 @@ def test_invalid_passages_are_refused(change, match):
 
 
 @pytest.mark.parametrize("kwargs", [
-    {"length_m": -1.0}, {"cell_length_m": 0.0}, {"length_m": 0.2}, {"noise_m": -1.0}])
+    {"length_m": -1.0}, {"cell_length_m": 0.0}, {"length_m": 0.05}, {"noise_m": -1.0}])
 def test_invalid_road_parameters(kwargs):
     """Non-physical stretches are refused."""
     with pytest.raises(ValueError):
@@ -163,13 +180,27 @@ def test_invalid_snow_parameters():
     with pytest.raises(ValueError, match="force_coefficient"):
         road.SnowParameters(force_coefficient_n_per_m=0.0)
     with pytest.raises(ValueError, match="finite"):
-        road.SnowParameters(froude_length_m=math.nan)
+        road.SnowParameters(wheel_radius_m=math.nan)
 
 
-def test_spring_follows_eq_7():
-    """k = M (2 pi f)^2 and c = 2 zeta sqrt(k M) for each passage."""
-    p = road.passages(400.0, 1.25, 0.3, 5.0, road.SnowParameters(), road.RoadParameters())
-    k = 400.0 * (2 * math.pi * 1.25) ** 2
-    assert p["spring_n_per_m"][0] == pytest.approx(k)
-    assert p["damping_n_s_per_m"][0] == pytest.approx(2 * 0.3 * math.sqrt(k * 400.0))
-    assert p["dt_s"][0] == pytest.approx(0.05 / 5.0)
+def test_the_oscillator_is_the_wheel():
+    """m = unsprung mass, k = k_s + k_t, c = 2 zeta sqrt(k_s M), f = sqrt(k/m)/2 pi."""
+    p = road.passages(400.0, 1.25, 0.3, 5.0, road.SnowParameters(), road.RoadParameters(),
+                      unsprung_mass_kg=50.0, tyre_stiffness_n_per_m=200_000.0)
+    k_s = 400.0 * (2 * math.pi * 1.25) ** 2
+    assert p["mass_kg"][0] == 50.0
+    assert p["spring_n_per_m"][0] == pytest.approx(k_s + 200_000.0)
+    assert p["damping_n_s_per_m"][0] == pytest.approx(2 * 0.3 * math.sqrt(k_s * 400.0))
+    assert p["frequency_hz"][0] == pytest.approx(
+        math.sqrt((k_s + 200_000.0) / 50.0) / (2 * math.pi))
+    assert p["suspension_hz"][0] == 1.25
+    assert p["dt_s"][0] == pytest.approx(0.008 / 5.0)
+
+
+def test_a_kept_damper_follows_its_own_frequency():
+    """A spring changed with its damper kept: c is the damper's, k the new spring's."""
+    snow, rp = road.SnowParameters(), road.RoadParameters()
+    kept = road.passages(300.0, 2.0, 0.3, 5.0, snow, rp, damper_frequency_hz=1.2)
+    base = road.passages(300.0, 1.2, 0.3, 5.0, snow, rp)
+    assert kept["damping_n_s_per_m"][0] == pytest.approx(base["damping_n_s_per_m"][0])
+    assert kept["spring_n_per_m"][0] > base["spring_n_per_m"][0]

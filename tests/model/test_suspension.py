@@ -4,15 +4,21 @@ import math
 
 import pytest
 
-from corrugation.model import suspension
+from corrugation.model import powerlaw, suspension
 
 
 def test_vehicle_study_counts_more_waves_at_higher_frequency():
-    """n grows with f as in Fig. 14, and eq. 8 fits with a positive exponent."""
+    """n grows with f as in Fig. 14: in the wheel's frequency with the lab's exponent."""
     study = suspension.vehicle_study((1.0, 5.0), points=3, passages=250, seeds=1)
     waves = [p["wave_number"] for p in study["points"]]
+    hops = [p["wheel_hop_hz"] for p in study["points"]]
     assert waves == sorted(waves) and waves[0] < waves[-1]
-    assert 0.5 < study["fit"]["beta"] < 1.2
+    assert hops == sorted(hops) and 10.0 < hops[0] < 12.0
+    # The tyre dominates the wheel's spring, so n grows more slowly with the
+    # suspension frequency than the lab's with its spring (beta 0.85)...
+    assert 0.05 < study["fit"]["beta"] < 0.5
+    # ...but as the lab's with the oscillator's own natural frequency.
+    assert 0.5 < powerlaw.fit_power_law(hops, waves)["beta"] < 1.2
     low, high = study["recommended_frequency_hz"]
     assert 1.0 <= low <= high <= 5.0
 

@@ -230,7 +230,7 @@ def test_site_tables_reach_the_simulation(tmp_path):
 hazard_height_m = 0.02
 
 [snow]
-froude_length_m = 0.35
+critical_speed_kmh = 6.0
 
 [snow.uncertainty]
 height_limit_factor = [0.9, 1.1]
@@ -241,18 +241,32 @@ frequency_hz = {mean = 2.5, sd = 0.1}
 speed_kmh = {mean = 30.0, sd = 3.0}
 mass_kg = 2000.0
 damping_ratio = 0.2
+unsprung_mass_kg = 250.0
 """)
     site = sites.get_site(tmp_path, "custom")
     assert site.risk["hazard_height_m"] == 0.02
-    assert risk.site_snow(site).froude_length_m == 0.35
+    assert risk.site_snow(site).critical_speed_kmh == 6.0
     assert risk.site_uncertainty(site)["height_limit_factor"] == (0.9, 1.1)
     [truck] = risk.site_fleet(site)
     assert (truck.name, truck.frequency_mean_hz, truck.mass_kg) == ("truck", 2.5, 2000.0)
+    assert truck.unsprung_mass_kg == 250.0
+
+
+def test_an_unknown_snow_field_is_named(tmp_path):
+    """A [snow] key the model does not have (e.g. a retired one) is refused by name."""
+    sites.add_site(tmp_path, "custom", TZ)
+    path = tmp_path / "sites" / "custom.toml"
+    path.write_text(path.read_text() + "[snow]\nfroude_length_m = 0.3\n")
+    with pytest.raises(ValueError, match="unknown field froude_length_m"):
+        risk.site_snow(sites.get_site(tmp_path, "custom"))
 
 
 @pytest.mark.parametrize("extra, match", [
     ("[risk]\nhazard_mm = 3\n", "unknown risk key"),
-    ("[snow]\nfroude_length_m = \"big\"\n", "snow.froude_length_m"),
+    ("[snow]\nwheel_radius_m = \"big\"\n", "snow.wheel_radius_m"),
+    ("[fleet.car]\nshare = 1.0\nfrequency_hz = {mean = 1.2}\nspeed_kmh = {mean = 20}\n"
+     "mass_kg = 300\ndamping_ratio = 0.3\ntyre_stiffness_n_per_m = \"soft\"\n",
+     "fleet.car.tyre_stiffness_n_per_m"),
     ("[fleet.car]\nshare = 1.0\n", "fleet.car.frequency_hz"),
 ])
 def test_bad_site_tables_are_refused(tmp_path, extra, match):
@@ -272,7 +286,7 @@ def test_fit_site_without_observations_is_an_error(history):
 
 
 def test_fit_site_follows_the_observed_growth(history):
-    """An early onset asks for softer snow (smaller A_S) than a late one; the fit is
+    """An early onset is fitted with faster-growing snow than a late one; the fit is
     written to the site's [snow] with its note."""
     home, db, site = history
     site = dataclasses.replace(site, risk=site.risk | {"max_simulated_passages": 1200})
@@ -284,8 +298,11 @@ def test_fit_site_follows_the_observed_growth(history):
     # The counts from 11:00 (the first qualifying hour) up to each onset.
     assert early["observations"][0]["passages_to_onset"] == 60 + 7 * 11
     assert late["observations"][0]["passages_to_onset"] == sum(60 + 7 * h for h in range(11, 18))
+    assert early["deformation_fitted"] and late["deformation_fitted"]
     key = "deformation_coefficient_n_per_m"
-    assert early["snow"][key] < late["snow"][key]
+    predicted = [f["best"]["predictions"][0]["passages_to_visible"] for f in (early, late)]
+    assert predicted[0] < predicted[1]
+    assert early["snow"] != late["snow"]
     assert early["best"]["error"] == min(g["error"] for g in early["grid"])
     written = sites.write_snow(home, site.id, late["snow"], "test fit")
     assert written.snow[key] == pytest.approx(late["snow"][key])
@@ -311,3 +328,17 @@ def test_fit_site_uses_an_observed_wavelength(history):
 def test_default_passage_cap_is_the_models():
     """The site default and the model default cap agree."""
     assert sites.DEFAULT_RISK["max_simulated_passages"] == fleet.DEFAULT_MAX_PASSAGES
+
+
+def test_fit_site_without_a_growth_time_keeps_a_s_and_fits_the_wavelength(history):
+    """Ripples seen before the first qualifying hour: only Â_S moves, to the wavelength."""
+    _, db, site = history
+    site = dataclasses.replace(site, risk=site.risk | {"max_simulated_passages": 1200})
+    add_ripple_day(db, site.id, DAY, onset=pd.Timestamp("2016-01-19 01:00", tz="UTC"),
+                   wavelength_m=0.45)
+    fit = snow_fit.fit_site(db, site, factors=(0.5, 1.0, 2.0), members=2)
+    assert fit["observations"][0]["passages_to_onset"] is None
+    assert not fit["deformation_fitted"] and len(fit["grid"]) == 3
+    key = "deformation_coefficient_n_per_m"
+    assert fit["snow"][key] == fit["previous"][key]
+    assert fit["best"]["predictions"][0]["wavelength_m"] == pytest.approx(0.45, rel=0.2)
