@@ -830,7 +830,8 @@ def test_outlook_json_and_text(capsys, conditions_home, tmp_path):
 
 #: A [risk] table that keeps the CLI's ensembles small.
 SMALL_RISK = ("\n[risk]\nensemble_members = 8\nadvice_members = 3\n"
-              "max_simulated_passages = 60\nroad_length_m = 20.0\n")
+              "max_simulated_passages = 60\nmax_passage_scale = 20.0\n"
+              "road_length_m = 20.0\n")
 
 
 @pytest.fixture

@@ -124,6 +124,7 @@ class Member:
 
 def run_member(fleet, vehicles_per_hour, snow, road_params, seed, *,
                max_passages=fleet_model.DEFAULT_MAX_PASSAGES,
+               max_passage_scale=fleet_model.MAX_PASSAGE_SCALE,
                speed_limit_kmh=None, frequency_factor=1.0):
     """Simulate one member's day.
 
@@ -139,7 +140,7 @@ def run_member(fleet, vehicles_per_hour, snow, road_params, seed, *,
         The stretch (its seed is replaced by ``seed``).
     seed : int
         Seed of the traffic draw and of the initial noise.
-    max_passages, speed_limit_kmh, frequency_factor
+    max_passages, max_passage_scale, speed_limit_kmh, frequency_factor
         As :func:`fleet.day_passages`.
 
     Returns
@@ -148,7 +149,8 @@ def run_member(fleet, vehicles_per_hour, snow, road_params, seed, *,
     """
     passages, scale = fleet_model.day_passages(
         fleet, vehicles_per_hour, snow, road_params, seed=seed, max_passages=max_passages,
-        speed_limit_kmh=speed_limit_kmh, frequency_factor=frequency_factor)
+        max_passage_scale=max_passage_scale, speed_limit_kmh=speed_limit_kmh,
+        frequency_factor=frequency_factor)
     if not len(passages):
         z0 = road.initial_road_profile_m(road_params.replace(seed=seed))
         height = float(road.SINE_HEIGHT_PER_RMS * np.std(z0))
@@ -183,7 +185,8 @@ def run_ensemble(fleet, vehicles_per_hour, snow, road_params, *, members=200, se
     progress : callable, optional
         ``progress(done, total)``.
     **variant
-        ``max_passages``, ``speed_limit_kmh``, ``frequency_factor`` of
+        ``max_passages``, ``max_passage_scale``, ``speed_limit_kmh``,
+        ``frequency_factor`` of
         :func:`run_member`.
 
     Returns

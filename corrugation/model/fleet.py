@@ -51,10 +51,15 @@ TRUNCATION_SD = 2.0
 MIN_SPEED_KMH = 5.0
 #: Softest suspension drawn [Hz].
 MIN_FREQUENCY_HZ = 0.3
-#: Passages simulated per day at most (more are represented by scaling): a busy
+#: Passages simulated per day (more are represented by scaling): a busy gate
 #: day's qualifying hours (10 h at 150 vehicles/h) without scaling, and an ensemble
 #: of 200 within the 5 s budget (benchmarks/bench_road.py).
 DEFAULT_MAX_PASSAGES = 1500
+#: Largest passage scale [-]: a busier day simulates more passages rather than
+#: scale further. Against unscaled runs of a 13,000-vehicle day, scales of 2, 3 and
+#: 4 gave median heights -1 %, +20 % and +68 % off (docs/MODEL.md, "Passage
+#: scaling"); at 26 the pressing flattened the road.
+MAX_PASSAGE_SCALE = 2.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,7 +161,7 @@ def _truncated_normal(rng, mean, sd, size, minimum):
     return np.clip(values, low, mean + TRUNCATION_SD * sd)
 
 
-def passages_per_hour(vehicles_per_hour, max_passages):
+def passages_per_hour(vehicles_per_hour, max_passages, max_scale=MAX_PASSAGE_SCALE):
     """Simulated passages of each hour and the passage scale.
 
     Parameters
@@ -164,13 +169,16 @@ def passages_per_hour(vehicles_per_hour, max_passages):
     vehicles_per_hour : sequence of float
         Vehicles counted in each qualifying hour, in time order.
     max_passages : int
-        Largest number of passages simulated.
+        Passages simulated when the day has more vehicles, unless that would
+        scale each passage beyond ``max_scale``.
+    max_scale : float, optional
+        Largest passage scale [-] (>= 1).
 
     Returns
     -------
     counts : numpy.ndarray of int
-        Simulated passages per hour; they sum to ``min(total, max_passages)``,
-        shared out by largest remainder.
+        Simulated passages per hour; they sum to ``min(total, max(max_passages,
+        ceil(total / max_scale)))``, shared out by largest remainder.
     scale : float
         Real passages per simulated passage (>= 1).
     """
@@ -180,7 +188,9 @@ def passages_per_hour(vehicles_per_hour, max_passages):
     total = int(round(vehicles.sum()))
     if total == 0:
         return np.zeros(vehicles.size, dtype=np.int64), 1.0
-    simulated = min(total, int(max_passages))
+    if not max_scale >= 1.0:
+        raise ValueError(f"the largest passage scale must be >= 1, not {max_scale}")
+    simulated = min(total, max(int(max_passages), math.ceil(total / max_scale)))
     exact = vehicles * simulated / vehicles.sum()
     counts = np.floor(exact).astype(np.int64)
     short = simulated - counts.sum()
@@ -189,7 +199,7 @@ def passages_per_hour(vehicles_per_hour, max_passages):
 
 
 def day_passages(fleet, vehicles_per_hour, snow, road_params, *, seed=0,
-                 max_passages=DEFAULT_MAX_PASSAGES,
+                 max_passages=DEFAULT_MAX_PASSAGES, max_passage_scale=MAX_PASSAGE_SCALE,
                  speed_limit_kmh=None, frequency_factor=1.0):
     """The passages of a day's qualifying hours, drawn from the fleet mix.
 
@@ -208,6 +218,8 @@ def day_passages(fleet, vehicles_per_hour, snow, road_params, *, seed=0,
     max_passages : int, optional
         Simulated passages at most; more real ones are represented by scaling
         (``road.simulate_road``'s ``passage_scale``).
+    max_passage_scale : float, optional
+        Largest passage scale (see :func:`passages_per_hour`).
     speed_limit_kmh : float, optional
         Vehicles drawn faster are driven at this speed [km/h].
     frequency_factor : float, optional
@@ -222,7 +234,7 @@ def day_passages(fleet, vehicles_per_hour, snow, road_params, *, seed=0,
     scale : float
         Real passages per simulated passage.
     """
-    counts, scale = passages_per_hour(vehicles_per_hour, max_passages)
+    counts, scale = passages_per_hour(vehicles_per_hour, max_passages, max_passage_scale)
     n = int(counts.sum())
     rng = np.random.default_rng(seed)
     shares = np.array([c.share for c in fleet], dtype=float)

@@ -16,7 +16,8 @@ For one site and local date (:func:`assess_day`, which the nightly flow calls):
    ``ensemble_members`` road days (default 200) over the snow-parameter range
    (Latin hypercube, ``model.ensemble``), each member drawing its vehicles from the
    site's fleet mix, at most ``max_simulated_passages`` passages with the rest
-   represented by passage scaling. Seeds derive from the site id and the date, so a
+   represented by passage scaling, never beyond ``max_passage_scale`` (a busier day
+   simulates more passages). Seeds derive from the site id and the date, so a
    re-run stores the same content.
 4. **Prediction**: the members' median ripple height and wavelength at the end of
    the day, the 10th-90th percentile height band, the growth curve (median and band
@@ -346,7 +347,8 @@ def advice(site, vehicles, seed, *, members=None, progress=None):
     fleet_mix, snow, road_params = site_fleet(site), site_snow(site), site_road(site)
     hazard = float(cfg["hazard_height_m"])
     common = dict(members=members, seed=seed, uncertainty=site_uncertainty(site),
-                  max_passages=int(cfg["max_simulated_passages"]))
+                  max_passages=int(cfg["max_simulated_passages"]),
+                  max_passage_scale=float(cfg["max_passage_scale"]))
     variants = [("baseline", vehicles, {})]
     for factor in cfg["frequency_factors"]:
         variants.append((f"frequency x{factor:g}", vehicles,
@@ -507,7 +509,8 @@ def assess_day(db_path, site, date, *, progress=None):
             site_fleet(site), vehicles, snow, site_road(site),
             members=int(cfg["ensemble_members"]), seed=seed,
             uncertainty=site_uncertainty(site),
-            max_passages=int(cfg["max_simulated_passages"]), progress=progress)
+            max_passages=int(cfg["max_simulated_passages"]),
+            max_passage_scale=float(cfg["max_passage_scale"]), progress=progress)
         summary = summarize_members(members, hazard)
         result.update(
             predicted_height_m=summary["height_m"], height_band_m=summary["height_band_m"],

@@ -99,6 +99,9 @@ DEFAULT_RISK = {
     # Passages simulated per member at most; more are represented by scaling
     # (model.fleet.DEFAULT_MAX_PASSAGES).
     "max_simulated_passages": 1500,
+    # ...but never more real passages per simulated one than this [-]
+    # (model.fleet.MAX_PASSAGE_SCALE): a busier day simulates more passages.
+    "max_passage_scale": 2.0,
     # The periodic stretch simulated [m] and its cells [m].
     # (model.road.RoadParameters: 20 m, 8 mm cells).
     "road_length_m": 20.0,

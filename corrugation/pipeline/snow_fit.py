@@ -126,6 +126,7 @@ def fit_site(db_path, site, *, factors=DEFAULT_FACTORS, members=DEFAULT_MEMBERS,
     snow, road_params = risk.site_snow(site), risk.site_road(site)
     fleet_mix = risk.site_fleet(site)
     max_passages = int(site.risk["max_simulated_passages"])
+    max_scale = float(site.risk["max_passage_scale"])
     grid = []
     # Without a growth time nothing constrains A_S: keep it rather than let the
     # wavelength's weak dependence on it move it.
@@ -140,7 +141,8 @@ def fit_site(db_path, site, *, factors=DEFAULT_FACTORS, members=DEFAULT_MEMBERS,
         for obs in observed:
             seed = risk.day_seed(site.id, pd.Timestamp(obs["date"]).date())
             runs = [ensemble.run_member(fleet_mix, obs["vehicles"], trial, road_params,
-                                        seed + i, max_passages=max_passages)
+                                        seed + i, max_passages=max_passages,
+                                        max_passage_scale=max_scale)
                     for i in range(members)]
             wavelengths = [m.wavelength_m for m in runs if math.isfinite(m.wavelength_m)]
             wavelength = float(np.median(wavelengths)) if wavelengths else None

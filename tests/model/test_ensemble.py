@@ -33,6 +33,6 @@ def test_run_ensemble_is_reproducible_and_spread():
     b = ensemble.run_ensemble(*args, members=6, seed=3, max_passages=60)
     assert [m.final_height_m for m in a] == [m.final_height_m for m in b]
     assert len({m.final_height_m for m in a}) == 6
-    assert a[0].passage_scale == pytest.approx(200 / 60)
+    assert a[0].passage_scale == 2.0  # 60 passages would scale 200 by 3.3 > 2
     low, high = ensemble.band([m.final_height_m for m in a])
     assert low < high

@@ -17,8 +17,16 @@ SNOW, ROAD = road.SnowParameters(), road.RoadParameters()
 ])
 def test_passages_per_hour_keeps_the_order_and_scales(vehicles, cap, counts, scale):
     """Counts are shared out by hour; the scale is real over simulated passages."""
-    got, s = fleet.passages_per_hour(vehicles, cap)
+    got, s = fleet.passages_per_hour(vehicles, cap, max_scale=10.0)
     assert got.tolist() == counts and s == pytest.approx(scale)
+
+
+@pytest.mark.parametrize("vehicles, cap, simulated", [
+    ([3000] * 13, 1500, 19500), ([1000], 400, 500), ([900], 1500, 900)])
+def test_passage_scale_never_exceeds_its_limit(vehicles, cap, simulated):
+    """A busy day simulates more passages rather than scale each beyond 2."""
+    got, s = fleet.passages_per_hour(vehicles, cap)
+    assert got.sum() == simulated and s <= fleet.MAX_PASSAGE_SCALE
 
 
 def test_day_passages_draw_the_mix_reproducibly():

@@ -16,8 +16,10 @@ TZ = "Asia/Tokyo"
 DAY = datetime.date(2016, 1, 19)
 
 #: Small ensembles keep the tests quick; the defaults are exercised by the benchmark.
+#: The scale limit is lifted so that 80 passages stand for the day's 1,106 vehicles:
+#: these tests check bookkeeping, not the scaled heights.
 SMALL = {"ensemble_members": 12, "advice_members": 4, "max_simulated_passages": 80,
-         "road_length_m": 20.0}
+         "max_passage_scale": 20.0, "road_length_m": 20.0}
 #: Contract columns of the risk_daily view.
 CONTRACT_COLUMNS = {
     "site_id", "local_date", "triggered", "risk_level", "predicted_height_m",
@@ -342,3 +344,49 @@ def test_fit_site_without_a_growth_time_keeps_a_s_and_fits_the_wavelength(histor
     key = "deformation_coefficient_n_per_m"
     assert fit["snow"][key] == fit["previous"][key]
     assert fit["best"]["predictions"][0]["wavelength_m"] == pytest.approx(0.45, rel=0.2)
+
+
+# Real records: Asahikawa's JMA hourly weather with the UCI I-94 freeway counts.
+
+ASAHIKAWA = "weather/jma_obsdl/asahikawa-temp-snow.csv"
+I94 = "traffic/Metro_Interstate_Traffic_Volume.csv"
+REAL_DAY = datetime.date(2021, 2, 18)
+#: The I-94 weekday whose clock hours are replayed on REAL_DAY (a Thursday, as is
+#: 18 Feb 2021).
+I94_DAY = datetime.date(2017, 2, 16)
+
+
+def test_a_real_day_with_freeway_traffic_is_simulated_unscaled_enough(shared_data,
+                                                                     tmp_path):
+    """Real weather and real (freeway-heavy) counts: the day's vehicles are the counts
+    of its qualifying hours, each simulated passage stands for at most two, and the
+    ripples come out washboard-spaced, within eq. 5's ceiling."""
+    site = sites.add_site(tmp_path, "asahikawa", TZ)
+    db = tmp_path / "history.duckdb"
+    known = sites.list_sites(tmp_path)
+    assert not load.ingest_path(db, "weather", shared_data / ASAHIKAWA, site, known).error
+    raw = pd.read_csv(shared_data / I94, usecols=["date_time", "traffic_volume"])
+    raw["date_time"] = pd.to_datetime(raw["date_time"])
+    day = raw[raw["date_time"].dt.date == I94_DAY].drop_duplicates("date_time")
+    counts = dict(zip(day["date_time"].dt.hour, day["traffic_volume"]))
+    assert len(counts) == 24
+    rows = ["hour_start,vehicles"] + [
+        f"{REAL_DAY.isoformat()}T{hour:02d}:00:00+09:00,{n}" for hour, n in counts.items()]
+    (tmp_path / "i94.csv").write_text("\n".join(rows) + "\n")
+    assert not load.ingest_path(db, "traffic", tmp_path / "i94.csv", site, known,
+                                format_name="canonical").error
+    conditions.evaluate_site(db, site, REAL_DAY, REAL_DAY)
+    quick = {"ensemble_members": 6, "advice_members": 2, "road_length_m": 10.0,
+             "frequency_factors": [0.7], "speed_limits_kmh": [10.0]}
+    result = risk.assess_day(db, dataclasses.replace(site, risk=site.risk | quick),
+                             REAL_DAY)
+    assert result["triggered"]
+    with store.reader(db) as con:
+        ends = con.execute("SELECT qualifying_hours FROM daily_conditions WHERE "
+                           "local_date = ?", [REAL_DAY]).fetchone()[0]
+    hours = [(risk.utc_instant(t).tz_convert(TZ) - pd.Timedelta(hours=1)).hour for t in ends]
+    assert result["vehicles"] == sum(counts[h] for h in hours) > 10_000
+    assert 1.0 < result["passage_scale"] <= fleet.MAX_PASSAGE_SCALE
+    assert 0.2 < result["predicted_wavelength_m"] < 1.5
+    ceiling = 2 * np.sqrt(2) * risk.site_snow(site).height_limit_m(30 / 3.6)
+    assert 0 < result["predicted_height_m"] <= ceiling
