@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test bench bench-simulator bench-ingest bench-detector bench-road bench-nightly clean
+.PHONY: demo test bench bench-simulator bench-ingest bench-detector bench-road bench-nightly bench-load clean
 
 $(BIN)/corrugation: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -33,6 +33,11 @@ bench-road: $(BIN)/corrugation
 
 bench-nightly: $(BIN)/corrugation
 	$(BIN)/python benchmarks/bench_nightly.py
+
+# A 120-night, 100,800-frame season backfill: about 25 min and 7 GB of temporary
+# frames, so not part of `make bench`.
+bench-load: $(BIN)/corrugation
+	$(BIN)/python benchmarks/bench_load.py
 
 clean:
 	rm -rf $(VENV) reports/*.png

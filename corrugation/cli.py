@@ -1,7 +1,8 @@
 """The ``corrugation`` command line.
 
 Every user error (bad number, missing file, contradictory flags) ends in one line on
-stderr and exit code 2, never a traceback.
+stderr and exit code 2, never a traceback; a command that finds the history busy
+(another process holds it for the whole wait) exits 75: retry.
 """
 
 import argparse
@@ -552,6 +553,11 @@ def cmd_ingest(args):
                "flagged": sum(r.flagged for r in reports),
                "rejected": sum(r.rejected for r in reports)})
     return 1 if any(r.error for r in reports) else 0
+
+
+#: Exit code of a command when the history stayed locked by another process (the
+#: nightly flow) for the whole wait: try again later (sysexits' EX_TEMPFAIL).
+EXIT_BUSY = 75
 
 
 def cmd_query(args):
@@ -1125,7 +1131,13 @@ def build_parser():
                          "ripple_timeline, ripple_days, daily_conditions, conditions_outlook, "
                          "weather_forecast_hourly, risk_daily, nightly_runs, ingest_runs, "
                          "rejected_inputs "
-                         "(docs/SCHEMA.md).")
+                         "(docs/SCHEMA.md).",
+                         epilog="Exit codes: 0 the rows were printed; 2 the query was "
+                         "refused or failed (one line on stderr); 75 the history stayed "
+                         "locked by a writer (the nightly flow) for the whole wait of a few "
+                         "seconds (corrugation.pipeline.store.READER_WAIT_S): retry in "
+                         "a moment. A query is stopped after 60 s (exit 2) so that it "
+                         "cannot hold off the nightly writes.")
     qry.add_argument("sql", help="SQL text, e.g. \"SELECT * FROM weather_daily LIMIT 5\"")
     qry.add_argument("--format", choices=("table", "csv", "json"), default="table")
     _home_arguments(qry)
@@ -1303,9 +1315,13 @@ def build_parser():
 
 def main(argv=None):
     """Entry point of the ``corrugation`` console script."""
+    from corrugation.pipeline.store import StoreBusy
     try:
         args = build_parser().parse_args(argv)
         return args.handler(args)
+    except StoreBusy as exc:
+        print(f"corrugation: error: {exc}", file=sys.stderr)
+        return EXIT_BUSY
     except (UserError, ValueError, OSError) as exc:
         print(f"corrugation: error: {exc}", file=sys.stderr)
         return 2

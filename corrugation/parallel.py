@@ -4,6 +4,7 @@ import concurrent.futures
 import multiprocessing
 import os
 import threading
+import time
 
 import cv2
 import threadpoolctl
@@ -59,7 +60,8 @@ def process_pool(workers, preload=()):
     Workers are started by a fork server, not forked from this process: a fork
     copies whatever state this process's other threads (OpenCV's and BLAS's
     pools, a Prefect runner's) left in their locks, and the child can deadlock on
-    it. Each worker runs BLAS and OpenCV on one thread (:func:`_single_threaded`).
+    it. Each worker runs BLAS and OpenCV on one thread, and exits when this process
+    is gone (:func:`_worker_start`).
 
     Parameters
     ----------
@@ -75,20 +77,46 @@ def process_pool(workers, preload=()):
             context = multiprocessing.get_context("forkserver")
             context.set_forkserver_preload(["__main__", *preload])
             pool = concurrent.futures.ProcessPoolExecutor(
-                max_workers=workers, mp_context=context, initializer=_single_threaded)
+                max_workers=workers, mp_context=context, initializer=_worker_start,
+                initargs=(os.getpid(),))
             _PROCESS_POOLS[workers] = pool
         return pool
 
 
-def _single_threaded():
-    """Keep native libraries to one thread in a pool worker.
+#: How often a pool worker checks that the process owning its pool is alive [s].
+OWNER_CHECK_S = 1.0
+
+
+def _worker_start(owner_pid):
+    """Set up a pool worker: one native thread, and an exit when its owner dies.
 
     The workers are the parallelism: BLAS's and OpenCV's own thread pools on top
     of them oversubscribe the cores, and on the small arrays of one frame BLAS
     threads cost more than they give (the detector ran at half speed).
+
+    A worker's parent is the fork server, and it holds both ends of its task
+    queue, so an owner killed with ``kill -9`` would leave it waiting forever:
+    a watcher thread ends it once the owner is gone.
     """
     threadpoolctl.threadpool_limits(1)
     cv2.setNumThreads(1)
+    threading.Thread(target=_exit_without_owner, args=(owner_pid, os.getppid()),
+                     daemon=True, name="owner-watch").start()
+
+
+def _exit_without_owner(owner_pid, parent_pid, every_s=OWNER_CHECK_S):
+    """Exit this process once ``owner_pid`` is gone or its fork server (our parent,
+    which exits with the owner) is: a killed owner left unreaped still answers."""
+    while True:
+        time.sleep(every_s)
+        try:
+            os.kill(owner_pid, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:
+            pass  # the id now belongs to another user's process: still "alive"
+        if os.getppid() != parent_pid:
+            os._exit(1)
 
 
 def _collect(pool, function, chunks, total, progress):

@@ -84,3 +84,42 @@ def test_pool_workers_run_native_libraries_on_one_thread():
     for opencv, blas in ordered_map(native_threads, range(4), workers=2, processes=True):
         assert opencv == 1
         assert all(n == 1 for n in blas)
+
+
+def own_pid(_):
+    """The worker's own process id, at once (picklable)."""
+    import os
+    return os.getpid()
+
+
+@pytest.mark.slow
+def test_pool_workers_exit_when_their_owner_is_killed():
+    """kill -9 of the process owning the pool does not leave its workers behind."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    script = ("import sys, time\n"
+              "from corrugation.parallel import ordered_map\n"
+              "from test_parallel import own_pid\n"
+              "print(ordered_map(own_pid, [0], workers=1, processes=True)[0], flush=True)\n"
+              "time.sleep(600)\n")
+    owner = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                             text=True, cwd=os.path.dirname(__file__))
+    try:
+        worker = int(owner.stdout.readline())
+        os.kill(worker, 0)  # alive while its owner is
+        owner.send_signal(signal.SIGKILL)
+        owner.wait(30)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            try:
+                os.kill(worker, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.2)
+        with pytest.raises(ProcessLookupError):
+            os.kill(worker, 0)
+    finally:
+        owner.kill()

@@ -16,6 +16,13 @@ rest of the night:
 * each camera's day, the conditions, the risk and the report are written by the
   flow's own process, in that order.
 
+Crash safety: before it changes anything a run logs its night as not complete
+(:func:`~corrugation.pipeline.nightly.begin_night`); only its last step logs it
+complete. Every write is one transaction and every output is rewritten whole by
+a rerun, so a run killed at any point leaves a database that opens, and the next
+run (no ``--force`` needed) completes the night with the content an uninterrupted
+run gives (tests/faults/test_crash_safety.py).
+
 Idempotency: the frames' ``analysed_at`` is the night's nominal run time
 (:func:`~corrugation.pipeline.nightly.nominal_run_time`), ingest runs are keyed by
 content, and every result table replaces the day's rows, so a rerun of a date
@@ -34,7 +41,7 @@ from prefect.cache_policies import NO_CACHE
 
 from corrugation.pipeline import nightly as night
 from corrugation.pipeline import paths, sites
-from corrugation.pipeline.store import StoreError
+from corrugation.pipeline.store import StoreBusy, StoreError
 
 #: Retries of a task that may fail transiently (a locked database, a file being
 #: written), and the pause before each [s].
@@ -59,6 +66,13 @@ def ingest_source(home, db, site_id, kind, files, label, camera_id=None):
                              camera_id=camera_id)
         reports.append(report.to_dict())
     return reports
+
+
+@task(retries=RETRIES, retry_delay_seconds=RETRY_DELAY_S, cache_policy=NO_CACHE,
+      task_run_name="log night started")
+def log_night_started(db, site_id, day):
+    """Log the night as not complete before it changes anything (crash safety)."""
+    night.begin_night(pathlib.Path(db), site_id, day)
 
 
 @task(cache_policy=NO_CACHE, task_run_name="analyse {camera_id} {label}")
@@ -114,12 +128,20 @@ def nightly(site_id: str, date: str | None = None, home: str | None = None,
                            risk_level=logged["risk_level"], report=logged["report_path"])
             return summary
         missing = summary["missing"]
+        try:
+            log_night_started(str(db), site.id, day)
+        except StoreError as exc:  # the night goes on; it just cannot be complete
+            missing.append(f"run log: the night's start not logged ({exc})")
         folders = night.drop_folders(home, site, _drop_config(site))
         _ingest_all(home, db, site, day, folders, missing)
         _frames_all(home, db, site, day, missing, in_process, summary)
         triggered, level = _conditions_and_risk(db, site, day, missing)
         summary.update(triggered=triggered, risk_level=level)
-        report = _report(db, site, day, reports, missing)
+        try:
+            report = _report(db, site, day, reports, missing)
+        except StoreBusy as exc:  # the night's results are stored; only the page waits
+            report = None
+            missing.append(f"report: not written ({exc})")
         summary["report"] = report
         summary["complete"] = not missing
         night.record_night(db, site.id, day, complete=not missing, missing=missing,

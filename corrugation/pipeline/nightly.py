@@ -17,7 +17,10 @@ besides the pipeline's steps lives here, as plain functions:
   first for the database.
 * **The run log** (table ``nightly_runs``, view ``nightly_runs``): per site and
   date, whether the night completed and what was missing. Its content depends only
-  on the inputs, so a rerun leaves it unchanged.
+  on the inputs, so a rerun leaves it unchanged. A run logs its night as not
+  complete (:data:`UNFINISHED`) before it changes anything, so a run killed half
+  way (``kill -9``, a power cut) never leaves a "complete" row over a half-rewritten
+  night: the next run, without ``--force``, computes the night again.
 """
 
 import contextlib
@@ -32,6 +35,12 @@ from corrugation.pipeline import store
 #: Local time of the nightly run [h]: 02:00, after the day's last frames and the
 #: weather service's hourly file for midnight.
 NIGHTLY_HOUR = 2
+
+
+#: The run log's ``missing`` entry of a night whose run started and has not
+#: finished (killed, or still running); the run's end replaces it.
+UNFINISHED = ("the nightly run did not finish (killed or still running): run the night"
+              " again")
 
 
 class NightBusy(RuntimeError):
@@ -68,7 +77,11 @@ def drop_folders(home, site, config=None):
     base = home / "drop" / site.id
 
     def folder(value, default):
-        path = pathlib.Path(value) if value else default
+        # The defaults already lie under the home: joining them again doubled a
+        # relative --home (h/h/drop/...), and the night found no files.
+        if not value:
+            return default
+        path = pathlib.Path(value).expanduser()
         return path if path.is_absolute() else home / path
 
     cameras = config.get("cameras", {})
@@ -153,7 +166,15 @@ def yesterday(timezone, now=None):
 
 @contextlib.contextmanager
 def night_lock(home, site_id, day):
-    """Hold the lock of one site's night, or raise :class:`NightBusy` at once."""
+    """Hold the lock of one site's night, or raise :class:`NightBusy` at once.
+
+    The lock is an ``flock`` on ``HOME/locks/nightly-<site>-<date>.lock``, which
+    the kernel releases when its holder exits, however it dies: the file (holding
+    the last holder's process id, for the operator) may stay, but a killed run's
+    lock never refuses the next run. The descriptor is closed on ``exec`` and the
+    detector's process pool is started by a fork server, so the workers a killed
+    run leaves behind do not hold it either.
+    """
     folder = pathlib.Path(home) / "locks"
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"nightly-{site_id}-{day.isoformat()}.lock"
@@ -189,6 +210,17 @@ def logged_night(db_path, site_id, day):
     if found is None:
         return None
     return dict(zip(("complete", "missing", "triggered", "risk_level", "report_path"), found))
+
+
+def begin_night(db_path, site_id, day):
+    """Log the night as started and not complete, before its run changes anything.
+
+    A forced rerun of a complete night that is then killed would otherwise leave
+    the old "complete" row over results and a report it had half replaced, and the
+    next run would skip the night. The run's :func:`record_night` replaces this row.
+    """
+    record_night(db_path, site_id, day, complete=False, missing=[UNFINISHED],
+                 triggered=None, risk_level=None, report_path=None)
 
 
 def record_night(db_path, site_id, day, *, complete, missing, triggered, risk_level,

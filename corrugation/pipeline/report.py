@@ -17,7 +17,9 @@ QC, sources the flow reports missing); the next day's forecast outlook.
 
 Reports are reproducible: the same database content gives byte-identical files.
 Nothing in them comes from the clock, figures are SVG written with a fixed hash
-salt and no date, and evidence frames are re-encoded deterministically. Every text
+salt and no date, and evidence frames are re-encoded deterministically. Every file
+is replaced whole (:func:`write_atomic`), so a reader sees the old page or the new
+one, never half of one. Every text
 that comes from an input (site and camera names, sources, file names, reasons,
 advice) is escaped: the HTML through Jinja2's autoescaping, the Markdown by
 :func:`markdown_text`. Pages are self-contained: figures and frames are data
@@ -39,7 +41,7 @@ import jinja2
 import numpy as np
 import pandas as pd
 
-from corrugation.pipeline import store
+from corrugation.pipeline import paths, store
 from corrugation.pipeline.report_plots import (LEVEL_COLOURS, NOT_COMPUTED, day_window,
                                                growth_figure, local_times, season_figure,
                                                timeline_figure)
@@ -760,10 +762,9 @@ def write_day_report(db_path, site, day, *, out_dir, missing=()):
     folder = _site_dir(out_dir, site)
     html_path = folder / f"{day.isoformat()}.html"
     md_path = folder / f"{day.isoformat()}.md"
-    html_path.write_text(_TEMPLATES.get_template("day.html.j2").render(context),
-                         encoding="utf-8")
+    paths.write_atomic(html_path, _TEMPLATES.get_template("day.html.j2").render(context))
     summary = markdown_text(context, html_path.name)
-    md_path.write_text(summary, encoding="utf-8")
+    paths.write_atomic(md_path, summary)
     return {"html": html_path, "markdown": md_path, "markdown_text": summary,
             "risk_level": context["risk_level"]}
 
@@ -825,6 +826,4 @@ def write_season_page(db_path, site, *, out_dir):
         "last": dates[-1].isoformat() if dates else None,
     }
     path = folder / "index.html"
-    path.write_text(_TEMPLATES.get_template("season.html.j2").render(context),
-                    encoding="utf-8")
-    return path
+    return paths.write_atomic(path, _TEMPLATES.get_template("season.html.j2").render(context))

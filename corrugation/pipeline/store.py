@@ -17,11 +17,23 @@ live apart from the observations, in ``weather_forecast_hourly_obs`` (view
 ``conditions.outlook``. The risk assessment's days live in ``risk_results`` (view
 ``risk_daily``), written by ``risk.assess_day``. docs/SCHEMA.md documents every
 table and view.
+
+DuckDB lets one process hold the file for writing, or any number of processes for
+reading, never both at once. An opener that finds the file locked against it
+waits, retrying with backoff, at most :data:`READER_WAIT_S` for a reader and
+:data:`WRITER_WAIT_S` for a writer, then raises :class:`StoreBusy` ("busy, retry").
+So a reader sees only what writers committed, and a write outlasts a user's query
+instead of being lost to it.
 """
 
 import contextlib
+import fcntl
+import os
 import pathlib
+import random
 import re
+import threading
+import time
 
 import duckdb
 import pandas as pd
@@ -367,6 +379,32 @@ class StoreError(ValueError):
     """A problem with the history database or a query, reported in one line."""
 
 
+class StoreBusy(StoreError):
+    """Another process held the history's lock for the whole wait: retry later."""
+
+
+#: Longest a reader (a query, a report) waits for a writer to close the file [s]:
+#: the nightly's writes each hold it well under a second, and a person waiting on
+#: ``corrugation query`` should hear "busy, retry" within seconds.
+READER_WAIT_S = 5.0
+#: Longest a writer waits for the other processes to close the file [s]: a write
+#: must outlast a user's long query rather than be lost to it.
+WRITER_WAIT_S = 120.0
+#: Longest a user's query may run [s]: an open reader holds off every writer, so
+#: a query is stopped well inside :data:`WRITER_WAIT_S` and the night's write lands.
+QUERY_TIME_LIMIT_S = 60.0
+#: First pause between two attempts to open a locked file [s], doubled after each
+#: attempt up to :data:`LOCK_RETRY_MAX_S`; each pause is shortened by up to half at
+#: random, so that waiting processes do not retry in step.
+LOCK_RETRY_FIRST_S = 0.02
+LOCK_RETRY_MAX_S = 0.5
+#: DuckDB's message when another process holds a conflicting lock on the file.
+_LOCK_CONFLICT = "Could not set lock on file"
+#: The holder DuckDB names: "Conflicting lock is held in <program> (PID <n>)".
+_LOCK_HOLDER = re.compile(
+    r"Conflicting lock is held in (?P<program>.+?) \(PID (?P<pid>\d+)\)")
+
+
 def schema_version(con):
     """Highest applied migration, 0 for a new database."""
     # duckdb_tables() answers in a tenth of the time information_schema takes.
@@ -399,15 +437,29 @@ def migrate(con):
 
 
 @contextlib.contextmanager
-def writer(db_path):
-    """A read-write connection for one operation, with the schema up to date."""
+def writer(db_path, *, wait_s=None):
+    """A read-write connection for one operation, with the schema up to date.
+
+    Parameters
+    ----------
+    db_path : str or pathlib.Path
+        The history database (created if absent).
+    wait_s : float, optional
+        Longest wait for other processes to close the file [s]; default
+        :data:`WRITER_WAIT_S`.
+
+    Raises
+    ------
+    StoreBusy
+        Another process still held the file after ``wait_s``.
+    StoreError
+        The file cannot be opened for any other reason.
+    """
     db_path = pathlib.Path(db_path)
     db_path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        con = duckdb.connect(str(db_path))
-    except duckdb.IOException as exc:
-        raise StoreError(f"cannot open {db_path} for writing (is another writer "
-                         f"running?): {exc}")
+    clear_empty_database(db_path)
+    con = _connect(db_path, read_only=False,
+                   wait_s=WRITER_WAIT_S if wait_s is None else wait_s)
     try:
         con.execute("SET TimeZone = 'UTC'")
         migrate(con)
@@ -417,21 +469,102 @@ def writer(db_path):
 
 
 @contextlib.contextmanager
-def reader(db_path):
-    """A read-only connection for one operation."""
+def reader(db_path, *, wait_s=None):
+    """A read-only connection for one operation.
+
+    While it is open no other process can write, so everything read through it
+    is one committed state of the history.
+
+    Parameters
+    ----------
+    db_path : str or pathlib.Path
+        The history database.
+    wait_s : float, optional
+        Longest wait for a writer to close the file [s]; default
+        :data:`READER_WAIT_S`.
+
+    Raises
+    ------
+    StoreBusy
+        A writer still held the file after ``wait_s``.
+    StoreError
+        No database at ``db_path``, or it cannot be opened for another reason.
+    """
     db_path = pathlib.Path(db_path)
     if not db_path.is_file():
         raise StoreError(f"no history at {db_path} yet: ingest something first "
                          f"(corrugation ingest ...)")
-    try:
-        con = duckdb.connect(str(db_path), read_only=True)
-    except duckdb.IOException as exc:
-        raise StoreError(f"cannot open {db_path}: {exc}")
+    con = _connect(db_path, read_only=True,
+                   wait_s=READER_WAIT_S if wait_s is None else wait_s)
     try:
         con.execute("SET TimeZone = 'UTC'")
         yield con
     finally:
         con.close()
+
+
+def clear_empty_database(db_path):
+    """Remove a zero-byte database file that no process holds.
+
+    A process killed while DuckDB creates a new database can leave the file empty,
+    and DuckDB refuses an empty file ("not a valid DuckDB database file") on every
+    later open, so nothing could be written again. An empty file holds no history;
+    one with a WAL beside it, or that a DuckDB process has open (its POSIX lock), is
+    left alone.
+    """
+    path = pathlib.Path(db_path)
+    try:
+        if path.stat().st_size or path.with_name(path.name + ".wal").exists():
+            return
+        handle = open(path, "rb+")
+    except FileNotFoundError:
+        return
+    with handle:
+        try:
+            fcntl.lockf(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return  # being created right now by another process
+        if os.fstat(handle.fileno()).st_size == 0:
+            path.unlink()
+
+
+def _connect(db_path, *, read_only, wait_s):
+    """Open the file, retrying with backoff while another process holds its lock.
+
+    Only a lock conflict is retried; any other I/O error fails at once. Raises
+    :class:`StoreBusy` when the lock is still held after ``wait_s`` [s] (one
+    attempt when ``wait_s`` is 0).
+    """
+    deadline = time.monotonic() + wait_s
+    pause = LOCK_RETRY_FIRST_S
+    started = time.monotonic()
+    while True:
+        try:
+            return duckdb.connect(str(db_path), read_only=read_only)
+        except duckdb.IOException as exc:
+            if _LOCK_CONFLICT not in str(exc):
+                action = "reading" if read_only else "writing"
+                raise StoreError(f"cannot open {db_path} for {action}: {exc}")
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise StoreBusy(_busy_message(db_path, exc, read_only,
+                                              time.monotonic() - started)) from None
+            time.sleep(min(left, pause * random.uniform(0.5, 1.0)))
+            pause = min(2 * pause, LOCK_RETRY_MAX_S)
+
+
+def _busy_message(db_path, exc, read_only, waited_s):
+    """One line: the history is busy, who holds it (as DuckDB names it), retry."""
+    text = " ".join(str(exc).split())
+    holder = _LOCK_HOLDER.search(text)
+    who = ("another process" if holder is None else
+           f"process {holder['pid']} ({pathlib.Path(holder['program']).name})")
+    # A reader is refused only by a writer; DuckDB tells a writer when the holder
+    # only reads ("you would be able to open this database in read-only mode").
+    doing = ("is writing it" if read_only or "read-only mode" not in text
+             else "is reading it")
+    return (f"the history {db_path} is busy: {who} {doing}; still locked after "
+            f"{waited_s:.1f} s of retries, retry in a moment")
 
 
 def run_exists(con, ingest_run_id):
@@ -551,7 +684,7 @@ class QueryRefused(StoreError):
     """A user's query that is not a read of the history."""
 
 
-def query(db_path, sql):
+def query(db_path, sql, *, wait_s=None, time_limit_s=QUERY_TIME_LIMIT_S):
     """Run a user's read-only SQL on the history.
 
     Only SELECT-like statements (SELECT, WITH, FROM, DESCRIBE, SHOW, SUMMARIZE,
@@ -565,6 +698,12 @@ def query(db_path, sql):
         The history database.
     sql : str
         One or more statements; the result of the last is returned.
+    wait_s : float, optional
+        Longest wait for a writer (the nightly flow) to close the file [s];
+        default :data:`READER_WAIT_S`.
+    time_limit_s : float, optional
+        The query is stopped after this long [s] (default
+        :data:`QUERY_TIME_LIMIT_S`), so that it cannot hold off the writers.
 
     Returns
     -------
@@ -575,8 +714,10 @@ def query(db_path, sql):
     ------
     QueryRefused
         With the reason, for anything but a read.
+    StoreBusy
+        A writer held the history for the whole wait: "busy, retry".
     StoreError
-        For SQL errors, in one line.
+        For SQL errors and a query stopped at its time limit, in one line.
     """
     try:
         statements = duckdb.extract_statements(sql)
@@ -599,23 +740,31 @@ def query(db_path, sql):
             reason = QUERY_REFUSALS.get(
                 kind, "only SELECT queries (and DESCRIBE, SHOW, SUMMARIZE, EXPLAIN) run here")
             raise QueryRefused(f"refused {kind} statement: {reason}")
-    with reader(db_path) as con:
+    with reader(db_path, wait_s=wait_s) as con:
         for setting in ("SET enable_external_access = false",
                         "SET autoinstall_known_extensions = false",
                         "SET autoload_known_extensions = false",
                         "SET lock_configuration = true"):
             con.execute(setting)
+        stopper = threading.Timer(time_limit_s, con.interrupt)
+        stopper.start()
         try:
             result = None
             for statement in statements:
                 result = con.execute(statement.query)
             columns = [d[0] for d in result.description or []]
             return columns, result.fetchall()
+        except duckdb.InterruptException:
+            raise StoreError(f"query stopped after {time_limit_s:g} s, so that it does not "
+                             "hold off the nightly writes: narrow it (WHERE, LIMIT) or "
+                             "query a copy of the database") from None
         except duckdb.PermissionException as exc:
             raise QueryRefused(f"refused: queries may read only the history database, "
                                f"not files or other databases ({_first_line(exc)})")
         except duckdb.Error as exc:
             raise StoreError(f"SQL error: {_first_line(exc)}")
+        finally:
+            stopper.cancel()
 
 
 #: ``EXPLAIN`` or ``EXPLAIN ANALYZE`` at the head of a statement.

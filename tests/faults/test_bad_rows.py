@@ -37,6 +37,11 @@ CASES = [
      [("flag", "range:snowfall_cm")]),
     ("weather-future", "weather", ["2099-01-19T06:00:00+09:00,-1,60,0"], "end", True,
      [("flag", "future")]),
+    ("weather-year-out-of-range", "weather",
+     ["2999-01-19T06:00:00+09:00,-1,60,0", "0001-01-19T07:00:00,-1,60,0"], "end", True,
+     [("rejected", "observed_at '2999-01-19T06:00:00+09:00': year 2999 is outside the "
+                   "years read (1678-2261)"),
+      ("rejected", "observed_at '0001-01-19T07:00:00': year 1 is outside")]),
     ("weather-out-of-order", "weather", ["2016-01-18T06:00:00+09:00,-1,60,0"], "end", True,
      [("flag", "out_of_order")]),
     ("weather-duplicate", "weather", [GOOD["weather"][-1]], "end", True,
@@ -67,6 +72,11 @@ CASES = [
      [("flag", "range:vehicles")]),
     ("traffic-future", "traffic", ["2099-01-19T06:00:00+09:00,100"], "end", True,
      [("flag", "future")]),
+    ("traffic-year-out-of-range", "traffic",
+     ["2999-01-19T06:00:00+09:00,100", "2999-01-19 07:00:00,100"], "end", True,
+     [("rejected", "time '2999-01-19T06:00:00+09:00': year 2999 is outside the years "
+                   "read (1678-2261)"),
+      ("rejected", "time '2999-01-19 07:00:00': year 2999 is outside")]),
     ("traffic-out-of-order", "traffic", ["2016-01-18T06:00:00+09:00,100"], "end", True,
      [("flag", "out_of_order")]),
     ("traffic-duplicate", "traffic", [GOOD["traffic"][-1]], "end", True,
@@ -82,7 +92,7 @@ CASES = [
     ("traffic-truncated-last-line-in-a-value", "traffic", [f"{HOUR6},1"], "end", False,
      [("flag", "unterminated_line")]),
     ("traffic-truncated-last-line-at-a-comma", "traffic", [f"{HOUR6},"], "end", False,
-     [("rejected", "missing vehicle count")]),
+     [("rejected", "missing vehicle count (the last line has no line end")]),
 ]
 
 OBS = {"weather": ("weather_hourly_obs", "observed_at", "air_temp_c"),
@@ -123,6 +133,8 @@ def test_a_bad_row_is_accounted_for_and_the_rest_loads(env, tmp_path, name, kind
         ).fetchall()
     expected_values = [float(row.split(",")[1]) for row in GOOD[kind]]
     assert [v for (v,) in good] == pytest.approx(expected_values)
+    # Only a rejection on a last line without a line end says the line may be cut.
+    assert not terminated or not any("no line end" in reason for reason in reasons)
     for outcome, text in expected:
         if outcome == "rejected":
             assert any(text in reason for reason in reasons), reasons

@@ -111,3 +111,20 @@ def test_load_refuses_rows_that_repeat_a_key(db):
         with pytest.raises(store.StoreError, match="natural key"):
             store.load(con, "traffic_hourly", frame, run, [])
         assert con.execute("SELECT count(*) FROM ingest_runs").fetchone()[0] == 0
+
+
+def test_a_query_is_stopped_at_its_time_limit(db):
+    """A runaway query ends with one line at its limit instead of holding off writers."""
+    with pytest.raises(store.StoreError, match="query stopped after 0.2 s"):
+        store.query(db, "SELECT count(*) FROM range(1000000000000) a", time_limit_s=0.2)
+    columns, rows = store.query(db, "SELECT 1 AS one", time_limit_s=0.2)
+    assert rows == [(1,)]
+
+
+def test_a_writer_replaces_an_empty_file_left_by_a_killed_create(tmp_path):
+    """A zero-byte database (a kill while DuckDB created it) is cleared, not fatal."""
+    db = tmp_path / "history.duckdb"
+    db.touch()
+    with store.writer(db) as con:
+        assert store.schema_version(con) > 0
+    assert db.stat().st_size > 0

@@ -19,6 +19,8 @@ of ``air_temp_mean_c``, ``air_temp_min_c``, ``air_temp_max_c``, ``snow_depth_cm`
   files to sites).
 - A row with more or fewer fields than the header (a line cut short, a stray comma)
   is refused with its line; the other rows load.
+- A row dated in a year outside ``records.YEARS`` (1678-2261, what the frame's
+  instants hold) is refused with its line; the other rows load.
 
 Forecasts use the hourly layout with two more columns::
 
@@ -52,11 +54,14 @@ import re
 import numpy as np
 import pandas as pd
 
-from corrugation.pipeline.ingest.records import COLUMNS, FormatError, ReadResult, Rejection
+from corrugation.pipeline.ingest.records import (COLUMNS, FormatError, ReadResult,
+                                                 Rejection, years_outside)
 
 #: Line ends as Python's universal newlines read them (str.splitlines would also
 #: split at form feeds and other separators inside a field).
 LINE_END = re.compile(r"\r\n|\r|\n")
+#: The year of an ISO 8601 date or date and time, as written.
+ISO_YEAR = re.compile(r"^(\d{4})-")
 HOURLY_ELEMENTS = ("air_temp_c", "snow_depth_cm", "snowfall_cm")
 #: Values of the ``kind`` column.
 FORECAST_KINDS = ("observed", "forecast")
@@ -154,10 +159,8 @@ def read_canonical_weather(path, *, timezone, columns=None, units=None):
             continue
         fields = len(next(csv.reader([line.split("#", 1)[0]])))
         if fields != width:
-            cut = n == len(all_lines) and not text.endswith(("\n", "\r"))
-            rejected.append(Rejection(n, f"expected {width} fields, got {fields}"
-                                      + (" (the last line has no line end: cut short, or "
-                                         "the file was still being written)" if cut else "")))
+            # On a last line without a line end, ingest adds that it may be cut.
+            rejected.append(Rejection(n, f"expected {width} fields, got {fields}"))
             continue
         kept.append(line)
         data_lines.append(n)
@@ -168,8 +171,13 @@ def read_canonical_weather(path, *, timezone, columns=None, units=None):
 
     bad = np.zeros(len(raw), dtype=bool)
     stamps = raw[names[time_name]].str.strip()
+    readable, outside = _years_read(stamps)
+    for i in np.flatnonzero(np.not_equal(outside, None)):
+        rejected.append(Rejection(int(lines[i]), f"{time_name} {stamps.iloc[i]!r}: "
+                                  f"{outside[i]}"))
+    bad |= np.not_equal(outside, None)
     if kind == "weather_hourly":
-        times, dst = _to_utc(stamps, timezone)
+        times, dst = _to_utc(readable, timezone)
         for i in np.flatnonzero(dst):
             rejected.append(Rejection(int(lines[i]), f"local time {stamps.iloc[i]!r} is "
                                       f"ambiguous or does not exist in {timezone} "
@@ -182,7 +190,7 @@ def read_canonical_weather(path, *, timezone, columns=None, units=None):
                                       f"whole hour (hourly records only)"))
         bad |= off_hour
     else:
-        times = pd.to_datetime(stamps, errors="coerce", format="%Y-%m-%d")
+        times = pd.to_datetime(readable, errors="coerce", format="%Y-%m-%d")
     for i in np.flatnonzero(times.isna().to_numpy() & ~bad):
         rejected.append(Rejection(int(lines[i]), f"unreadable {time_name} "
                                   f"{stamps.iloc[i]!r}"))
@@ -260,15 +268,26 @@ def _forecast_rows(raw, names, kind, timezone, lines, bad, rejected):
                           f"forecasts only; daily forecasts are not read)")
     stamps = (raw[names["issued_at"]].str.strip() if names["issued_at"] in raw
               else pd.Series([""] * len(raw), index=raw.index))
-    issued, dst = _to_utc(stamps, timezone)
+    readable, outside = _years_read(stamps)
+    issued, dst = _to_utc(readable, timezone)
     unissued = forecast & ~bad & issued.isna().to_numpy()
     for i in np.flatnonzero(unissued):
         reason = ("no issued_at (forecast rows need the issue time)" if not stamps.iloc[i]
+                  else f"issued_at {stamps.iloc[i]!r}: {outside[i]}" if outside[i]
                   else f"unreadable issued_at {stamps.iloc[i]!r}"
                   + (" (ambiguous or nonexistent local time: write it with an offset)"
                      if dst[i] else ""))
         rejected.append(Rejection(int(lines[i]), reason))
     return forecast, issued, unknown | unissued
+
+
+def _years_read(stamps):
+    """``stamps`` with those written in a year outside :data:`records.YEARS` blanked
+    (their instants do not fit the frame, and one would refuse the whole file), and
+    :func:`records.year_outside`'s reason for each (None elsewhere)."""
+    written = pd.to_numeric(stamps.str.extract(ISO_YEAR, expand=False), errors="coerce")
+    reasons = years_outside(written)
+    return stamps.mask(np.not_equal(reasons, None), ""), reasons
 
 
 def _to_utc(stamps, timezone):

@@ -33,8 +33,12 @@ Rows
     midnight, so the ``timezone`` argument is unused. ``line`` is the line of the first
     row of a read element (TMAX, TMIN, TAVG, SNOW, SNWD) that gave a value for that
     station and date; in a ``.dly`` file, that is the first such station-month-element
-    line. A second value of the same element for a station and date cannot sit in the
-    row: it is rejected, naming the line kept.
+    line. When the file's last line has no line end (it may be cut inside a value),
+    the rows holding one of its values are flagged ``unterminated_line``, since their
+    ``line`` may name another. A second value of the same element for a station and
+    date cannot sit in the row: it is rejected, naming the line kept; when the two
+    values differ, the kept row is also flagged ``duplicate_conflict``, as the other
+    readers' rows are.
 """
 
 import calendar
@@ -47,7 +51,8 @@ import re
 
 import pandas as pd
 
-from corrugation.pipeline.ingest.records import COLUMNS, FormatError, ReadResult, Rejection
+from corrugation.pipeline.ingest.records import (COLUMNS, UNTERMINATED, FormatError,
+                                                 ReadResult, Rejection, year_outside)
 
 FORMAT_LONG = "ghcn-long"
 FORMAT_DLY = "ghcn-dly"
@@ -70,6 +75,7 @@ MFLAG_TRACE = "T"
 TRACE_ELEMENTS = ("SNOW", "SNWD")
 FLAG_TRACE = "ghcn_trace"
 FLAG_QFLAG_PREFIX = "ghcn_qflag_"
+FLAG_DUPLICATE_CONFLICT = "duplicate_conflict"
 
 RENAMED_HEADER = ["date", "attr", "value", "a", "b", "c", "d"]
 BY_YEAR_FIELDS = 8
@@ -129,21 +135,46 @@ class _Pivot:
         column, divisor = ELEMENTS[element]
         row = self.rows.setdefault((station, date), {"line": line, "flags": set(),
                                                      "sources": {}})
+        trace = mflag == MFLAG_TRACE and element in TRACE_ELEMENTS
+        # GHCN writes a trace as 0 already; set it so a stray value cannot leak.
+        read = 0 if trace else value / divisor
         if column in row["sources"]:
-            self.rejected.append(Rejection(line, f"second {element} for {station} on "
-                                                 f"{date:%Y-%m-%d} (line "
-                                                 f"{row['sources'][column]} kept)"))
+            kept = row["sources"][column]
+            if read == row[column]:
+                self.rejected.append(Rejection(line, f"second {element} for {station} on "
+                                                     f"{date:%Y-%m-%d}, a duplicate of "
+                                                     f"line {kept} (line {kept} kept)"))
+                return
+            # As qc.deduplicate does for the other readers: which of the two values is
+            # right cannot be told, so the kept one is flagged, not trusted.
+            row["flags"].add(FLAG_DUPLICATE_CONFLICT)
+            self.rejected.append(Rejection(
+                line, f"second {element} for {station} on {date:%Y-%m-%d} conflicts "
+                      f"with line {kept} ({read:g} vs {row[column]:g}); line {kept} kept "
+                      f"and flagged {FLAG_DUPLICATE_CONFLICT}"))
             return
         if qflag.strip():
             row["flags"].add(f"{FLAG_QFLAG_PREFIX}{qflag.strip()}:{column}")
-        if mflag == MFLAG_TRACE and element in TRACE_ELEMENTS:
-            # GHCN writes a trace as 0 already; set it so a stray value cannot leak.
-            value = 0
+        if trace:
             row["flags"].add(f"{FLAG_TRACE}:{column}")
         elif mflag.strip():
             self.mflags[f"{element} {mflag.strip()}"] += 1
-        row[column] = value / divisor
+        row[column] = read
         row["sources"][column] = line
+
+    def flag_cut(self, lines):
+        """Flag ``UNTERMINATED`` on the rows holding a value of the file's last line
+        when it has no line end (``lines`` as :func:`_read_lines` gives them).
+
+        Ingest flags a row whose own ``line`` is the cut one; a row whose first line
+        is another (a date's TMAX above its cut SNWD) only the reader can see.
+        """
+        if not lines or not lines[-1].strip():
+            return  # the text ended with a line end: nothing cut
+        cut = len(lines)
+        for row in self.rows.values():
+            if row["line"] != cut and cut in row["sources"].values():
+                row["flags"].add(UNTERMINATED)
 
     def skip(self, element):
         """Count one row (long) or line (``.dly``) of an element not read."""
@@ -207,9 +238,12 @@ def _parse_date(text):
     if not _DATE.fullmatch(text):
         raise ValueError(f"date {text!r} is not YYYYMMDD")
     try:
-        return datetime.date(int(text[:4]), int(text[4:6]), int(text[6:]))
+        date = datetime.date(int(text[:4]), int(text[4:6]), int(text[6:]))
     except ValueError as error:
         raise ValueError(f"date {text!r}: {error}") from None
+    if year_outside(date.year):
+        raise ValueError(f"date {text!r}: {year_outside(date.year)}")
+    return date
 
 
 def sniff_ghcn_long(path):
@@ -298,6 +332,7 @@ def read_ghcn_long(path, *, timezone=None):
             pivot.add(row_station, date, element, int(value), mflag, qflag, line)
         else:
             pivot.skip(element)
+    pivot.flag_cut(lines)
     return pivot.result(FORMAT_LONG, notes)
 
 
@@ -359,6 +394,9 @@ def read_ghcn_dly(path, *, timezone=None):
             pivot.skip(element)
             continue
         year, month = int(text[DLY_YEAR]), int(text[DLY_MONTH])
+        if year_outside(year):
+            pivot.rejected.append(Rejection(line, year_outside(year)))
+            continue
         days_in_month = calendar.monthrange(year, month)[1]
         for day in range(1, DLY_DAYS + 1):
             start = DLY_FIRST_DAY + (day - 1) * DLY_DAY_WIDTH
@@ -376,4 +414,5 @@ def read_ghcn_dly(path, *, timezone=None):
                 continue
             pivot.add(station, datetime.date(year, month, day), element, int(value), mflag,
                       qflag, line)
+    pivot.flag_cut(lines)
     return pivot.result(FORMAT_DLY, [f".dly layout, {DLY_LINE_LENGTH}-character records"])

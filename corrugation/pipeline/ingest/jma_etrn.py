@@ -48,8 +48,9 @@ Hourly tables
     the largest hourly depth and the snowfall the sum of the hourly falls. Each needs all
     24 hours, else NaN. The daily maximum and minimum are left NaN: JMA takes them from
     the continuous record, and hourly instants would understate them. The row carries
-    the flags of any of its hours and the line of its first hour; an hour written twice
-    is rejected, since it would count twice in the sum.
+    the flags of any of its hours and the line of its first hour (and
+    ``unterminated_line`` when its last hour is on a last line without a line end);
+    an hour written twice is rejected, since it would count twice in the sum.
 """
 
 import calendar
@@ -64,7 +65,8 @@ import re
 
 import pandas as pd
 
-from corrugation.pipeline.ingest.records import COLUMNS, FormatError, ReadResult, Rejection
+from corrugation.pipeline.ingest.records import (COLUMNS, UNTERMINATED, FormatError,
+                                                 ReadResult, Rejection, year_outside)
 
 FORMAT = "jma-etrn"
 KIND = "weather_daily"
@@ -229,14 +231,17 @@ def _record(station, date, values, flags, line):
 
 
 def _read_rows(path):
-    """The file's CSV rows with their 1-based line numbers; FormatError if not text."""
+    """The file's CSV rows with their 1-based line numbers, and the number of the last
+    line when it has no line end (else None); FormatError if not text."""
     try:
         # utf-8-sig: a file re-saved by a spreadsheet starts with a byte-order mark.
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as error:
         raise FormatError(f"{path}: not UTF-8 text ({error.reason})") from None
     reader = csv.reader(io.StringIO(text))
-    return [(reader.line_num, row) for row in reader]
+    rows = [(reader.line_num, row) for row in reader]
+    cut = rows[-1][0] if rows and not text.endswith(("\n", "\r")) else None
+    return rows, cut
 
 
 def _header_ok(header):
@@ -305,9 +310,12 @@ def read_jma_etrn(path, *, timezone=None):
     station, year, month, day = parsed
     if not 1 <= month <= 12:
         raise FormatError(f"{path}: month {month} in the file name")
+    if year_outside(year):
+        # Every row has the name's year: none can be read.
+        raise FormatError(f"{path}: {year_outside(year)}, in the file name")
     if day is not None and not 1 <= day <= calendar.monthrange(year, month)[1]:
         raise FormatError(f"{path}: no day {day} in {year:04d}-{month:02d}")
-    rows = _read_rows(path)
+    rows, cut = _read_rows(path)
     if not rows or not _header_ok(rows[0][1]):
         raise FormatError(f"{path}: no JMA table header (unnamed first column)")
     header = rows[0][1]
@@ -325,7 +333,7 @@ def read_jma_etrn(path, *, timezone=None):
     tally = _Tally()
     if hourly:
         records, rejected = _read_hourly(rows[1:], found, len(header), station,
-                                         datetime.date(year, month, day), tally)
+                                         datetime.date(year, month, day), tally, cut)
     else:
         records, rejected = _read_daily(rows[1:], found, len(header), station, year,
                                         month, tally)
@@ -376,8 +384,14 @@ def _read_daily(rows, found, width, station, year, month, tally):
     return records, rejected
 
 
-def _read_hourly(rows, found, width, station, date, tally):
-    """One day's hourly rows -> ([its daily record] or [], rejections)."""
+def _read_hourly(rows, found, width, station, date, tally, cut=None):
+    """One day's hourly rows -> ([its daily record] or [], rejections).
+
+    ``cut`` is the number of the file's last line when it has no line end: an hour
+    read from it may be cut inside its last value, so the day is flagged
+    ``unterminated_line`` (ingest flags only the row whose ``line`` it is, and the
+    day's is its first hour's).
+    """
     rejected, hours, flags = [], {}, set()
     first_line = None
     for line, row in rows:
@@ -393,6 +407,8 @@ def _read_hourly(rows, found, width, station, date, tally):
             continue
         flags.update(hour_flags)
         first_line = line if first_line is None else first_line
+        if line == cut and line != first_line:
+            flags.add(UNTERMINATED)
     if not hours:
         return [], rejected
 

@@ -30,8 +30,9 @@ writes one CSV file per request. The layout, as these files actually come:
   an empty value with that flag is also 0 cm. An empty value without it is missing.
 * The "as on the web page" format (``2020年10月1日1時`` stamps, hour 24 written as
   ``24時``) has no sub-header lines; the value cell carries the marks of JMA's web
-  tables instead: ``///`` missing, ``--`` no phenomenon, ``#`` doubtful (value
-  withheld), a trailing ``)`` quasi-normal and a trailing ``]`` insufficient data.
+  tables instead: ``///`` and ``×`` missing, ``--`` no phenomenon, ``#`` doubtful
+  (value withheld), a trailing ``)`` quasi-normal and a trailing ``]`` insufficient
+  data.
 * 5-day (半旬), 10-day (旬), monthly and yearly exports (two ``年月日`` columns
   ``集計開始,集計終了``, or ``年月``, or ``年``) aggregate over several days: they are
   refused, as the canonical frames hold hourly and daily values only.
@@ -51,7 +52,8 @@ import re
 import numpy as np
 import pandas as pd
 
-from corrugation.pipeline.ingest.records import COLUMNS, FormatError, ReadResult, Rejection
+from corrugation.pipeline.ingest.records import (COLUMNS, YEARS, FormatError, ReadResult,
+                                                 Rejection, year_outside)
 
 FORMAT = "jma-obsdl"
 ENCODING = "cp932"
@@ -106,6 +108,8 @@ QUALITY_DOCUMENTED = QUALITY_WITHOUT_VALUE | QUALITY_UNFLAGGED | set(QUALITY_FLA
 
 # Marks of the web-page format, written in the value cell.
 MARK_MISSING = "///"
+# JMA's web tables write a value missing through a fault as "×" (remark.html).
+MARK_MISSING_FAULT = "×"
 MARK_NO_PHENOMENON = "--"
 MARK_DOUBTFUL = "#"
 SUFFIX_QUASI_NORMAL = ")"
@@ -138,9 +142,6 @@ AGGREGATES = {
     PERIOD: "values over multi-day periods (集計開始-集計終了: 半旬, 旬)",
 }
 HOURS_PER_DAY = 24
-# Years datetime64[ns] holds whole (it spans 1677-09-21 to 2262-04-11). Stamps of other
-# years are left to local_stamp and converted like any stamp it returns.
-NS_YEARS = (pd.Timestamp.min.year + 1, pd.Timestamp.max.year - 1)
 # Parts of a stamp: year, month, day and hour; a daily stamp has hour NO_HOUR.
 STAMP_PARTS = 4
 NO_HOUR = 0
@@ -361,7 +362,8 @@ def read_jma_obsdl(path, *, timezone="Asia/Tokyo"):
         ``jma_doubtful:<column>``, ``jma_quality_unknown:<column>`` (a quality code
         outside JMA's documented set; the value is kept) and
         ``jma_homogeneity_break:<column>`` (the first line after the homogeneity
-        number changed). Lines that cannot be read are in ``rejected``.
+        number changed). Records that cannot be read are in ``rejected``, one per
+        station of a line: a bad cell rejects its station's record only.
 
     Raises
     ------
@@ -566,9 +568,12 @@ def element_columns(stations, element_line, sub_headers, n_time, element_names, 
 def read_data_lines(lines, header, elements):
     """Read the data lines into canonical columns.
 
-    A line is read as a whole (stamp, then each element's cells in turn) and rejected
-    for the first cell it cannot read; the work is done a column at a time, each
-    distinct cell once.
+    A line holds one record per station. A station's record is read as a whole (the
+    line's stamp, then each of its elements' cells in turn) and rejected for the first
+    cell it cannot read; the other stations' records of the line are read on their
+    own. A line that cannot be split (another number of fields) or dated rejects each
+    station's record, so every record in is accounted for once. The work is done a
+    column at a time, each distinct cell once.
 
     Parameters
     ----------
@@ -583,8 +588,12 @@ def read_data_lines(lines, header, elements):
     table : dict
         ``station``, ``stamp`` (datetime64[ns], naive JST), ``line``, ``qc_flags`` and
         one array per canonical column read (NaN at a station without that element), a
-        row per station and accepted line, the stations of a line side by side.
+        row per accepted station record, in line order and the stations of a line in
+        the file's order.
     rejected : list of Rejection
+        One per rejected station record, in the same order. In a file of several
+        stations, a reason of the whole line (fields, stamp) is given after the
+        station's name (``札幌: bad date ...``); a cell's reason names it already.
     tally : dict
         ``no_phenomenon_zeros`` (int), values read as 0 with no number written, and
         ``unknown_quality`` (set of int), quality codes outside the documented set.
@@ -592,6 +601,7 @@ def read_data_lines(lines, header, elements):
     by_station = {}
     for element in elements:
         by_station.setdefault(element.station, []).append(element)
+    stations = list(by_station)
     numbers = lines.numbers[header.first_data:]
     widths, cells = data_cells(lines.texts[header.first_data:], lines.separator,
                                header.n_fields)
@@ -600,42 +610,54 @@ def read_data_lines(lines, header, elements):
     readings = {(station, element.canonical): element_readings(cells, element)
                 for station, station_elements in by_station.items()
                 for element in station_elements}
-    checks = [stamp_reasons, *(reason for reading in readings.values()
-                               for reason in reading.reasons)]
-    unreadable = np.column_stack([pd.notna(reasons) for reasons in checks])
-    accepted = ~unreadable.any(axis=1)
-    line_reasons = np.full(len(numbers), None, dtype=object)
-    line_reasons[~fitting] = [f"expected {header.n_fields} fields, found {width}"
-                              for width in widths[~fitting]]
-    # A line is rejected for the first cell it cannot read, in the order they are read.
+    # reasons[line, station]: why the station's record of the line is rejected.
+    reasons = np.full((len(numbers), len(stations)), None, dtype=object)
+    reasons[~fitting] = np.array([f"expected {header.n_fields} fields, found {width}"
+                                  for width in widths[~fitting]], dtype=object)[:, None]
     fitting_lines = np.flatnonzero(fitting)
-    for row in np.flatnonzero(~accepted):
-        line_reasons[fitting_lines[row]] = checks[unreadable[row].argmax()][row]
-    rejected = [Rejection(line=int(numbers[index]), reason=line_reasons[index])
-                for index in np.flatnonzero(pd.notna(line_reasons))]
+    for position, (station, station_elements) in enumerate(by_station.items()):
+        checks = [stamp_reasons, *(reason for element in station_elements
+                                   for reason in readings[(station,
+                                                           element.canonical)].reasons)]
+        unreadable = np.column_stack([pd.notna(why) for why in checks])
+        # A record is rejected for the first cell it cannot read, in reading order.
+        for row in np.flatnonzero(unreadable.any(axis=1)):
+            reasons[fitting_lines[row], position] = checks[unreadable[row].argmax()][row]
+    if len(stations) > 1:
+        # Name the station where the reason is the line's, not one of its cells'.
+        whole_line = pd.notna(reasons)
+        whole_line[fitting_lines] &= pd.notna(stamp_reasons)[:, None]
+        for row, position in zip(*np.nonzero(whole_line)):
+            reasons[row, position] = f"{stations[position]}: {reasons[row, position]}"
+    rejected = [Rejection(line=int(numbers[row]), reason=reasons[row, position])
+                for row, position in zip(*np.nonzero(pd.notna(reasons)))]
 
-    n_accepted, n_stations = int(accepted.sum()), len(by_station)
-    n_rows = n_accepted * n_stations
-    table = {"station": np.tile(np.array(list(by_station), dtype=object), n_accepted),
-             "stamp": np.repeat(stamps[accepted], n_stations),
-             "line": np.repeat(numbers[fitting][accepted], n_stations),
+    # accepted[fitting line, station]; the table's rows in line order, then station.
+    accepted = pd.isna(reasons[fitting_lines])
+    row_lines, row_stations = np.nonzero(accepted)
+    n_rows = len(row_lines)
+    table = {"station": np.array(stations, dtype=object)[row_stations],
+             "stamp": stamps[row_lines],
+             "line": numbers[fitting][row_lines],
              "qc_flags": [None] * n_rows}
     table.update({element.canonical: np.full(n_rows, math.nan) for element in elements})
     tally = {"no_phenomenon_zeros": 0, "unknown_quality": set()}
     for position, (station, station_elements) in enumerate(by_station.items()):
-        rows = slice(position, None, n_stations)
-        flags = [[] for _ in range(n_accepted)]
+        rows = np.flatnonzero(row_stations == position)
+        kept = accepted[:, position]
+        flags = [[] for _ in range(len(rows))]
         for element in station_elements:
             reading = readings[(station, element.canonical)]
-            table[element.canonical][rows] = reading.values[accepted]
+            table[element.canonical][rows] = reading.values[kept]
             for texts in reading.flags:
-                append_flags(flags, texts[accepted])
-            append_flags(flags, homogeneity_breaks(reading.homogeneity[accepted],
+                append_flags(flags, texts[kept])
+            append_flags(flags, homogeneity_breaks(reading.homogeneity[kept],
                                                    element.canonical))
-            tally["no_phenomenon_zeros"] += int(reading.no_phenomenon_zero[accepted].sum())
-            unknown = reading.unknown_quality[accepted]
+            tally["no_phenomenon_zeros"] += int(reading.no_phenomenon_zero[kept].sum())
+            unknown = reading.unknown_quality[kept]
             tally["unknown_quality"] |= {int(code) for code in unknown[~np.isnan(unknown)]}
-        table["qc_flags"][rows] = flags
+        for row, row_flags in zip(rows, flags):
+            table["qc_flags"][row] = row_flags
     return table, rejected, tally
 
 
@@ -686,7 +708,7 @@ def local_stamps(time_cells, header):
     """Naive JST stamps of the data lines, and why those without one cannot be read.
 
     Stamps that the vectorised path reads (a known format, a valid date in
-    :data:`NS_YEARS`) are computed as datetime64; the others go through
+    :data:`records.YEARS`) are computed as datetime64; the others go through
     :func:`local_stamp`, which reads or rejects them as the rules say.
 
     Parameters
@@ -709,7 +731,8 @@ def local_stamps(time_cells, header):
     if parts.shape[1] < STAMP_PARTS:
         parts = np.column_stack([parts, np.full(len(parts), NO_HOUR)])
     year, month, day, hour = parts.T
-    fast = ((NS_YEARS[0] <= year) & (year <= NS_YEARS[1]) & (1 <= month) & (month <= 12)
+    # Stamps of other years go to local_stamp, which rejects them (year_outside).
+    fast = ((YEARS[0] <= year) & (year <= YEARS[1]) & (1 <= month) & (month <= 12)
             & (1 <= day) & (0 <= hour) & (hour <= HOURS_PER_DAY))
     months = np.where(fast, (year - 1970) * 12 + month - 1, 0).astype("datetime64[M]")
     first_days = months.astype("datetime64[D]")
@@ -802,6 +825,9 @@ def local_stamp(fields, header):
     hours = hour[0] if hour else 0
     if hours > HOURS_PER_DAY:
         raise RowError(f"bad date {','.join(fields)!r}: hour {hours}")
+    if year_outside(year):
+        # datetime64[ns] would wrap round to another date, or overflow.
+        raise RowError(f"bad date {','.join(fields)!r}: {year_outside(year)}")
     try:
         return datetime.datetime(year, month, day) + datetime.timedelta(hours=hours)
     except ValueError as error:
@@ -884,7 +910,7 @@ def value_field(text, element):
 
     Raises RowError when the cell holds no number.
     """
-    if text in ("", MARK_MISSING):
+    if text in ("", MARK_MISSING, MARK_MISSING_FAULT):
         return math.nan, None, False
     if text == MARK_DOUBTFUL:
         return math.nan, FLAG_DOUBTFUL, False

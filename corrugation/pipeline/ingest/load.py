@@ -16,7 +16,7 @@ import pandas as pd
 
 from corrugation.pipeline import qc, store
 from corrugation.pipeline.ingest import canonical_weather, formats
-from corrugation.pipeline.ingest.records import FormatError
+from corrugation.pipeline.ingest.records import UNTERMINATED, FormatError
 
 #: Natural key (besides site and source) and compared values, per kind.
 KEYS = {
@@ -141,9 +141,12 @@ def _route(frame, site, sites, rejections, notes):
     return routed
 
 
-#: Flag of a row on a last line without a line end: it may have been cut inside its
-#: last value (a count of "135" read as "1"), which no parse can tell.
-UNTERMINATED = "unterminated_line"
+#: Added to the reason of any rejection on a last line without a line end, whatever
+#: rejected it (its fields, a cell, a duplicate): the likely cause. A row of that line
+#: that was accepted is flagged ``UNTERMINATED`` instead (it may have been cut inside
+#: its last value, a count of "135" read as "1", which no parse can tell).
+CUT_NOTE = (" (the last line has no line end: cut short, or the file was still being "
+            "written)")
 
 
 def unterminated_last_line(path):
@@ -316,6 +319,9 @@ def ingest_path(db_path, kind, path, site, sites, *, format_name=None, camera_id
         frame = frame[known].reset_index(drop=True)
     frame, duplicates, qc_notes = _quality_control(result.kind, frame, now, cut_line)
     rejections += duplicates
+    if cut_line is not None:
+        rejections = [(line, reason + CUT_NOTE if line == cut_line else reason)
+                      for line, reason in rejections]
     report.notes += qc_notes
     identifier = run_id(result.kind, fmt.name, site.id, camera_id, sha)
     frame = _store_columns(frame, result.kind, fmt.provider, site, sites, camera_id,

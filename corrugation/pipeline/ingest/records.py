@@ -37,6 +37,7 @@ vocabulary is in docs/SCHEMA.md.
 
 import dataclasses
 
+import numpy as np
 import pandas as pd
 
 COLUMNS = {
@@ -51,6 +52,37 @@ COLUMNS = {
     "photos": ["camera_id", "captured_at", "path", "sha256", "bytes", "status",
                "time_source", "qc_flags", "line"],
 }
+
+
+#: Years whose dates a canonical frame holds: its instants are datetime64[ns], which
+#: span 1677-09-21 to 2262-04-11. A row dated in another year (a typed 2999 or 0001)
+#: is rejected with :func:`year_outside`'s reason; left in, it would make the frame
+#: fail, refusing its whole file, or wrap round to another date.
+YEARS = (pd.Timestamp.min.year + 1, pd.Timestamp.max.year - 1)
+
+
+def year_outside(year):
+    """Why a row of ``year`` cannot be read, or None when ``year`` is in :data:`YEARS`."""
+    if YEARS[0] <= year <= YEARS[1]:
+        return None
+    return f"year {year} is outside the years read ({YEARS[0]}-{YEARS[1]})"
+
+
+def years_outside(years):
+    """:func:`year_outside` of each of ``years`` (array-like, NaN for none), None where
+    the year is read or absent; an object array."""
+    years = np.asarray(years, dtype=float)
+    reasons = np.full(len(years), None, dtype=object)
+    outside = (years < YEARS[0]) | (years > YEARS[1])
+    reasons[outside] = [year_outside(int(year)) for year in years[outside]]
+    return reasons
+
+
+#: QC flag of a row on a file's last line when that line has no line end (it may be
+#: cut inside its last value). Ingest flags the rows whose ``line`` is that line; a
+#: reader that builds one row from several lines (GHCN's elements, an etrn day of 24
+#: hours) flags the rows whose other lines include it, as only it knows them.
+UNTERMINATED = "unterminated_line"
 
 
 @dataclasses.dataclass(frozen=True)

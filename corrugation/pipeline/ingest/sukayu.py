@@ -33,7 +33,8 @@ import re
 import numpy as np
 import pandas as pd
 
-from corrugation.pipeline.ingest.records import COLUMNS, FormatError, ReadResult, Rejection
+from corrugation.pipeline.ingest.records import (COLUMNS, YEARS, FormatError, ReadResult,
+                                                 Rejection, year_outside)
 
 FORMAT = "sukayu"
 KIND = "weather_daily"
@@ -133,6 +134,8 @@ def _parse_row(cells, positions):
         date = datetime.date.fromisoformat(match["date"])
     except ValueError as error:
         raise ValueError(f"obs_date {match['date']!r}: {error}") from None
+    if year_outside(date.year):
+        raise ValueError(f"obs_date {match['date']!r}: {year_outside(date.year)}")
     return date, {column: _value(cells[positions[source]], source)
                   for source, column in VALUE_COLUMNS.items()}
 
@@ -286,16 +289,16 @@ def _written_dates(data, starts, ends):
     """Local date of each ``obs_date`` byte range written as the export writes it.
 
     NaT where the range is not ``YYYY-MM-DDThh:mm:ss±hh:mm`` in ASCII with a valid
-    date: :func:`_parse_row` reads, or rejects, those.
+    date of :data:`records.YEARS`: :func:`_parse_row` reads, or rejects, those.
     """
     stamps = np.lib.stride_tricks.sliding_window_view(data, len(_STAMP))[starts]
     digits = stamps[:, _STAMP_DIGITS] - ord("0")   # wraps round below "0"
     year, month, day = (_number(digits[:, part]) for part in (_YEAR, _MONTH, _DAY))
-    # date.fromisoformat takes years from 1.
     written = ((ends - starts == len(_STAMP)) & (digits <= 9).all(axis=1)
                & (stamps[:, _STAMP_MARKS] == _STAMP_MARK_BYTES).all(axis=1)
                & np.isin(stamps[:, _STAMP_SIGN], _SIGNS)
-               & (year >= 1) & (month >= 1) & (month <= 12) & (day >= 1))
+               & (year >= YEARS[0]) & (year <= YEARS[1])
+               & (month >= 1) & (month <= 12) & (day >= 1))
     months = np.where(written, (year - 1970) * 12 + month - 1, 0).astype("datetime64[M]")
     first_days = months.astype("datetime64[D]")
     days_in_month = ((months + 1).astype("datetime64[D]") - first_days).astype(np.int64)

@@ -64,6 +64,9 @@ a second hour; a note lists them. In passage logs, which are chronological, the 
 going back inside the repeated hour marks the passages of the second (standard-time)
 pass.
 
+A time in a year outside ``records.YEARS`` (1678-2261, what the frame's instants hold)
+rejects its row with the reason.
+
 Counts
 ------
 A missing, non-numeric, infinite or negative count rejects its row with the reason.
@@ -78,7 +81,7 @@ import zoneinfo
 import numpy as np
 import pandas as pd
 
-from .records import COLUMNS, FormatError, ReadResult, Rejection
+from .records import COLUMNS, FormatError, ReadResult, Rejection, years_outside
 
 KIND = "traffic_hourly"
 # --format names, as pipeline.ingest.formats lists them
@@ -336,7 +339,8 @@ def _parse_stamps(texts, zone):
     Returns
     -------
     wall : pandas.Series
-        The clock time as written (naive), NaT where unparseable.
+        The clock time as written (naive), NaT where unparseable or in a year outside
+        :data:`records.YEARS`.
     utc : pandas.Series
         datetime64[ns, UTC], NaT where rejected; a repeated local time is the first
         (daylight-time) instant.
@@ -347,14 +351,14 @@ def _parse_stamps(texts, zone):
     """
     # Most files write one plain layout: parse it in one vectorised pass and keep
     # the general pattern for the rows it does not fit.
-    wall = pd.Series(pd.to_datetime(texts, format=PLAIN_STAMP, errors="coerce"),
-                     index=texts.index).astype("datetime64[ns]")
+    wall, outside = _in_years(pd.Series(
+        pd.to_datetime(texts, format=PLAIN_STAMP, errors="coerce"), index=texts.index))
     offset = pd.Series(None, index=texts.index, dtype=object)
-    other = wall.isna().to_numpy()
+    other = wall.isna().to_numpy() & np.equal(outside, None)
     if other.any():
         parts = texts[other].str.upper().str.extract(ISO_STAMP)
-        wall.loc[other] = pd.to_datetime(parts["wall"], format="ISO8601",
-                                         errors="coerce").astype("datetime64[ns]")
+        wall.loc[other], outside[other] = _in_years(
+            pd.to_datetime(parts["wall"], format="ISO8601", errors="coerce"))
         offset.loc[other] = parts["offset"]
     with_offset = offset.notna().to_numpy()
 
@@ -381,7 +385,17 @@ def _parse_stamps(texts, zone):
     unparsed = wall.isna().to_numpy()
     reasons[unparsed] = [f"time {text!r} is not an ISO 8601 date and time"
                          if text else "missing time" for text in texts[unparsed]]
+    years = np.flatnonzero(np.not_equal(outside, None))
+    reasons[years] = [f"time {texts.iloc[i]!r}: {outside[i]}" for i in years]
     return wall, utc, ambiguous, reasons
+
+
+def _in_years(wall):
+    """Parsed clock times as datetime64[ns], NaT where the year is outside
+    :data:`records.YEARS` (pandas parses text to a unit that holds it, datetime64[ns]
+    cannot), and :func:`records.year_outside`'s reason for those (None elsewhere)."""
+    reasons = years_outside(wall.dt.year)
+    return (wall.mask(np.not_equal(reasons, None)).astype("datetime64[ns]"), reasons)
 
 
 def _parse_counts(texts):

@@ -59,7 +59,7 @@ import duckdb
 import numpy as np
 import pandas as pd
 
-from corrugation.pipeline import store
+from corrugation.pipeline import paths, store
 from corrugation.pipeline.vision import detect, presence
 
 #: Width of the centred smoothing window of the score and the wavelength [min].
@@ -585,7 +585,7 @@ def _write_evidence(folder, result, roles, captured_at, zone):
         raise ValueError(f"{result['path']}: cannot encode the evidence frame")
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{local:%H%M%S}-{'-'.join(roles)}.jpg"
-    path.write_bytes(encoded.tobytes())
+    paths.write_atomic(path, encoded.tobytes())
     return str(path.resolve())
 
 

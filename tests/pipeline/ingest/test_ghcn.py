@@ -139,7 +139,11 @@ def test_by_year_layout_flags_and_damage(tmp_path):
     assert usc["snow_depth_cm"] == 30.5
     assert usw[VALUES].astype(float).tolist() == pytest.approx(
         [-19.5, -22.1, -17.1, math.nan, 0.0], nan_ok=True)
-    assert usw["qc_flags"] == ["ghcn_qflag_I:air_temp_min_c", "ghcn_trace:snowfall_cm"]
+    # The second TMAX (line 7) differs from the kept one: it is flagged as in every
+    # reader; the reader sorts a row's flags, so the order is fixed.
+    assert "flagged duplicate_conflict" in result.rejected[0].reason
+    assert usw["qc_flags"] == ["duplicate_conflict", "ghcn_qflag_I:air_temp_min_c",
+                               "ghcn_trace:snowfall_cm"]
     assert any("TAVG H (1)" in note for note in result.notes)
 
 

@@ -452,14 +452,33 @@ def test_homogeneity_break_waits_for_a_number_on_an_accepted_line(shared_data, t
     assert flagged["qc_flags"].iloc[0] == ["jma_homogeneity_break:snow_depth_cm"]
 
 
-def test_damage_at_one_station_rejects_the_line_for_all(shared_data, tmp_path):
-    """A bad cell of 札幌 rejects the whole line, both stations; the other lines load."""
+def test_damage_at_one_station_rejects_only_that_stations_record(shared_data, tmp_path):
+    """A bad cell of 札幌 rejects 札幌's record of the line; 旭川's record of it loads."""
     name = "multi-stn.csv"
     path = copy_with_line(shared_data, tmp_path, name, 6,
                           "2021/3/10 1:00:00,2.3,8,72,0,8,2.0,8,4x7,0,8")
     result = read_jma_obsdl(path)
     assert [(rejection.line, rejection.reason) for rejection in result.rejected] == [
         (6, "札幌 積雪(cm): not a number: '4x7'")]
+    whole = read_jma_obsdl(shared_data / JMA / name).frame
+    kept = ~((whole["line"] == 6) & (whole["station"] == SAPPORO))
+    pd.testing.assert_frame_equal(result.frame, whole[kept].reset_index(drop=True))
+    assert row_at(result.frame, 6)["snow_depth_cm"] == 72.0
+
+
+@pytest.mark.parametrize("text, reason", [
+    ("2021/3/10 1:00:00,2.3,8,72", "expected 11 fields, found 4"),
+    ("2021/3/40 1:00:00,2.3,8,72,0,8,2.0,8,47,0,8",
+     "bad date '2021/3/40 1:00:00': day is out of range for month"),
+])
+def test_a_line_that_cannot_be_read_rejects_each_stations_record(shared_data, tmp_path,
+                                                                  text, reason):
+    """A multi-station line of bad width or date gives one rejection per station."""
+    name = "multi-stn.csv"
+    path = copy_with_line(shared_data, tmp_path, name, 6, text)
+    result = read_jma_obsdl(path)
+    assert [(rejection.line, rejection.reason) for rejection in result.rejected] == [
+        (6, f"{ASAHIKAWA}: {reason}"), (6, f"{SAPPORO}: {reason}")]
     whole = read_jma_obsdl(shared_data / JMA / name).frame
     pd.testing.assert_frame_equal(result.frame,
                                   whole[whole["line"] != 6].reset_index(drop=True))
