@@ -297,6 +297,12 @@ def summarize_members(members, hazard_height_m):
         "growth": growth, "passages": simulated, "passage_scale": float(scale)}
 
 
+#: Why a speed limit's simulated effect is not to be trusted yet (docs/MODEL.md,
+#: "Risk and advice").
+SPEED_CAVEAT = ("; unvalidated: in this model slower wheels hit more ripples per metre "
+                "and grow them sooner, while washboard experiments (Mather 1963) saw "
+                "faster growth at higher speeds and the paper has no road speeds")
+
 #: What the paper says of pavement heating, and why it is not simulated.
 HEATING_BASIS = ("named by the paper as a preventive measure (Zheng et al., \"Field "
                  "observation\": traffic regulation, pavement heating, vehicle "
@@ -395,6 +401,7 @@ def advice(site, vehicles, seed, *, members=None, progress=None):
                             "km/h; slower vehicles hit more ripples per metre, so the "
                             "ripples come sooner)",
                             speed_limit_kmh=float(limit), height_ceiling_m=ceiling))
+        out[-1]["basis"] += SPEED_CAVEAT
     out.append(_variant("traffic regulation", "traffic regulation",
                         runs["traffic regulation"], base, members, hazard,
                         f"{cfg['traffic_reduction']:.0%} fewer vehicles in the "

@@ -162,6 +162,11 @@ def test_advice_is_ranked_with_heating_last(history):
             "traffic regulation"} <= {a["action"] for a in simulated}
     assert advice[-1]["action"] == "pavement heating" and advice[-1]["effect"] is None
     assert [a["rank"] for a in advice] == list(range(1, len(advice) + 1))
+    for item in advice:
+        if item["action"] == "speed limit":  # its ceiling and its caveat travel with it
+            assert 0 < item["height_ceiling_m"] and "unvalidated" in item["basis"]
+        else:
+            assert "unvalidated" not in item["basis"]
 
 
 @pytest.mark.parametrize("onset, wavelength, evidence", [
