@@ -555,11 +555,6 @@ def cmd_ingest(args):
     return 1 if any(r.error for r in reports) else 0
 
 
-#: Exit code of a command when the history stayed locked by another process (the
-#: nightly flow) for the whole wait: try again later (sysexits' EX_TEMPFAIL).
-EXIT_BUSY = 75
-
-
 def cmd_query(args):
     from corrugation.pipeline import store
     _, db = _paths(args)
@@ -1315,16 +1310,12 @@ def build_parser():
 
 def main(argv=None):
     """Entry point of the ``corrugation`` console script."""
-    from corrugation.pipeline.store import StoreBusy
     try:
         args = build_parser().parse_args(argv)
         return args.handler(args)
-    except StoreBusy as exc:
-        print(f"corrugation: error: {exc}", file=sys.stderr)
-        return EXIT_BUSY
     except (UserError, ValueError, OSError) as exc:
         print(f"corrugation: error: {exc}", file=sys.stderr)
-        return 2
+        return getattr(exc, "exit_code", 2)  # store.StoreBusy: 75, retry later
 
 
 

@@ -186,12 +186,12 @@ def wheel_oscillator(sprung_mass_kg, suspension_frequency_hz, damping_ratio,
         m, ``k_s + k_t``, c_s, and the wheel-hop frequency ``sqrt(k / m) / 2 pi``
         (eq. 7) [kg, N/m, N s/m, Hz].
     """
-    sprung = np.asarray(sprung_mass_kg, float)
+    sprung, mass = np.broadcast_arrays(np.asarray(sprung_mass_kg, float),
+                                       np.asarray(unsprung_mass_kg, float))
     k_s = suspension_stiffness_n_per_m(sprung, suspension_frequency_hz)
     k_damper = (k_s if damper_frequency_hz is None
                 else suspension_stiffness_n_per_m(sprung, damper_frequency_hz))
     c_s = 2.0 * np.asarray(damping_ratio, float) * np.sqrt(k_damper * sprung)
-    mass = np.asarray(unsprung_mass_kg, float) + 0.0 * sprung
     spring = k_s + np.asarray(tyre_stiffness_n_per_m, float)
     return mass, spring, c_s, np.sqrt(spring / mass) / (2.0 * np.pi)
 

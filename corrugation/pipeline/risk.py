@@ -311,7 +311,8 @@ HEATING_BASIS = ("named by the paper as a preventive measure (Zheng et al., \"Fi
                  "which removes the conditions rather than slowing growth")
 
 
-def _variant(label, action, members, base_height, base_members, hazard, detail, **extra):
+def _variant(label, action, members, base_height, base_members, hazard, detail, *,
+             caveat="", **extra):
     summary = summarize_members(members, hazard)
     effect = (summary["height_m"] - base_height) / base_height if base_height > 0 else 0.0
     return {"action": action, "effect": float(effect), "variant": label,
@@ -321,7 +322,7 @@ def _variant(label, action, members, base_height, base_members, hazard, detail, 
             "simulated": True, "members": len(members), "detail": detail,
             "basis": "simulated: relative change of the median ripple height at the end "
                      f"of the day against the same {base_members}-member ensemble "
-                     "without the measure", **extra}
+                     f"without the measure{caveat}", **extra}
 
 
 def advice(site, vehicles, seed, *, members=None, progress=None):
@@ -400,8 +401,8 @@ def advice(site, vehicles, seed, *, members=None, progress=None):
                             f"{ceiling_typical * 1e3:.0f} mm at {typical.speed_mean_kmh:g} "
                             "km/h; slower vehicles hit more ripples per metre, so the "
                             "ripples come sooner)",
-                            speed_limit_kmh=float(limit), height_ceiling_m=ceiling))
-        out[-1]["basis"] += SPEED_CAVEAT
+                            caveat=SPEED_CAVEAT, speed_limit_kmh=float(limit),
+                            height_ceiling_m=ceiling))
     out.append(_variant("traffic regulation", "traffic regulation",
                         runs["traffic regulation"], base, members, hazard,
                         f"{cfg['traffic_reduction']:.0%} fewer vehicles in the "

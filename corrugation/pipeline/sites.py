@@ -547,16 +547,8 @@ def write_thresholds(home, site_id, thresholds, note):
     if unknown:
         raise ValueError(f"unknown threshold {', '.join(unknown)} "
                          f"(keys: {', '.join(DEFAULT_THRESHOLDS)})")
-    current = get_site(home, site_id).thresholds
-    path, doc = _user_site_document(home, site_id, "calibrate-conditions")
-    if "thresholds" not in doc:
-        doc.append("thresholds", tomlkit.table())
-    table = doc["thresholds"]
-    for key, value in thresholds.items():
-        item = tomlkit.item(value)
-        item.comment(f"{note}; was {_toml_value(current[key])}")
-        table[key] = item
-    return _replace_site_file(path, doc)
+    return _write_noted_values(home, site_id, "calibrate-conditions", "thresholds",
+                               thresholds, get_site(home, site_id).thresholds, note)
 
 
 def write_snow(home, site_id, values, note):
@@ -581,13 +573,20 @@ def write_snow(home, site_id, values, note):
     Site
         As read back from its file.
     """
-    current = get_site(home, site_id).snow
-    path, doc = _user_site_document(home, site_id, "fit-site")
-    if "snow" not in doc:
-        doc.append("snow", tomlkit.table())
-    table = doc["snow"]
+    return _write_noted_values(home, site_id, "fit-site", "snow",
+                               {k: float(v) for k, v in values.items()},
+                               get_site(home, site_id).snow, note)
+
+
+def _write_noted_values(home, site_id, command, table_name, values, current, note):
+    """Set ``values`` in the site file's ``[table_name]``, each commented with
+    ``note`` and the value it replaces (from ``current``, when it had one)."""
+    path, doc = _user_site_document(home, site_id, command)
+    if table_name not in doc:
+        doc.append(table_name, tomlkit.table())
+    table = doc[table_name]
     for key, value in values.items():
-        item = tomlkit.item(float(value))
+        item = tomlkit.item(value)
         was = f"; was {_toml_value(current[key])}" if key in current else ""
         item.comment(f"{note}{was}")
         table[key] = item

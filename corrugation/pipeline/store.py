@@ -382,6 +382,9 @@ class StoreError(ValueError):
 class StoreBusy(StoreError):
     """Another process held the history's lock for the whole wait: retry later."""
 
+    #: Exit code of a command that meets it: try again later (sysexits' EX_TEMPFAIL).
+    exit_code = 75
+
 
 #: Longest a reader (a query, a report) waits for a writer to close the file [s]:
 #: the nightly's writes each hold it well under a second, and a person waiting on

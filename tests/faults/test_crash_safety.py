@@ -48,16 +48,14 @@ import time
 import urllib.request
 
 import duckdb
+import nightkit
 import pytest
+from nightkit import NIGHT, SITE
 
 from corrugation.pipeline import nightly as night
 from corrugation.pipeline import sites, store
 
-SITE, NIGHT = "sapporo-tollgate", "2026-01-15"
 DAY = datetime.date.fromisoformat(NIGHT)
-CAMERAS = ("gate-north", "gate-south")
-#: Local hours of each camera's frames.
-FRAME_HOURS = (11.0, 13.0, 15.0, 16.0)
 #: Kills, the seed of the kill points, and the trials whose rerun is killed too
 #: (so 21 kills take 14 final reruns: the file keeps to its time budget).
 TRIALS = 21
@@ -96,52 +94,10 @@ PHASES = ("ingest", "detection", "writes")
 
 # ---------------------------------------------------------------- the night's inputs
 
-def _weather_rows():
-    """Hourly weather 12-15 Jan 2026 (JST) that triggers the conditions on the 15th
-    (as tests/flows/conftest.py)."""
-    import pandas as pd
-    rows = ["observed_at,air_temp_c,snow_depth_cm,snowfall_cm,station"]
-    for end in pd.date_range("2026-01-12 01:00", "2026-01-16 00:00", freq="h"):
-        local = end - pd.Timedelta(hours=1)
-        fresh = local.day == 14 and local.hour < 4
-        settled = 1 if local.day == 15 and local.hour >= 12 else 0
-        depth = 61 + (4 if local.day >= 14 and not (local.day == 14 and local.hour < 4)
-                      else 0) - settled
-        temp = -1.0 if local.day == 15 and 10 <= local.hour <= 16 else -6.0
-        rows.append(f"{end.isoformat()}+09:00,{temp},{depth},{1 if fresh else 0},Sapporo")
-    return "\n".join(rows) + "\n"
-
-
-def _traffic_rows():
-    """Hourly counts: 150 vehicles/h from 09:00 to 18:00, 20 at other hours."""
-    import pandas as pd
-    rows = ["hour_start,vehicles"]
-    for start in pd.date_range("2026-01-12 00:00", "2026-01-15 23:00", freq="h"):
-        rows.append(f"{start.isoformat()}+09:00,{150 if 9 <= start.hour < 18 else 20}")
-    return "\n".join(rows) + "\n"
-
-
 def build_home(home):
     """A data home with the night's drop folders and calibrated cameras."""
-    import cv2
-
-    from corrugation.pipeline.vision import scenes, training
-    drop = home / "drop" / SITE
-    (drop / "weather").mkdir(parents=True)
-    (drop / "traffic").mkdir()
-    (drop / "weather" / "weather.csv").write_text(_weather_rows())
-    (drop / "traffic" / "traffic.csv").write_text(_traffic_rows())
-    for camera, height in zip(CAMERAS, (6.0, 7.0)):
-        folder = drop / "cameras" / camera / NIGHT
-        folder.mkdir(parents=True)
-        base = scenes.SceneSpec(ripple_wavelength_m=0.5, camera_height_m=height)
-        for hour in FRAME_HOURS:
-            contrast = scenes.ripple_contrast_at(hour, 15.0, 1.0, 0.6)
-            image, truth = scenes.render_scene(dataclasses.replace(
-                base, hour=hour, ripple_contrast=contrast, seed=int(hour)))
-            cv2.imwrite(str(folder / f"{camera}_{NIGHT.replace('-', '')}_"
-                                     f"{int(hour):02d}0000.jpg"), image)
-        sites.write_calibration(home, SITE, camera, training.truth_calibration(truth))
+    for camera, calibration in nightkit.write_night_drop(home / "drop" / SITE).items():
+        sites.write_calibration(home, SITE, camera, calibration)
 
 
 def late_frame(home, camera="gate-north", hhmmss="153000"):
