@@ -218,18 +218,26 @@ RISK_JSON_KEYS = ("site", "date", "triggered", "risk_level", "predicted_height_m
                   "withheld_advice", "risk_reason")
 
 
-def _frequency_range(text):
-    """argparse type: ``LOW:HIGH`` natural frequencies [Hz], 0 < LOW < HIGH."""
-    parts = text.split(":")
-    if len(parts) != 2:
-        raise argparse.ArgumentTypeError(f"expected LOW:HIGH in Hz, e.g. 1:5.6, not {text!r}")
-    try:
-        low, high = (float(p) for p in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected LOW:HIGH numbers in Hz, not {text!r}")
-    if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
-        raise argparse.ArgumentTypeError(f"need 0 < LOW < HIGH, not {text!r}")
-    return low, high
+def _range_type(unit, example):
+    """argparse type factory: ``LOW:HIGH`` numbers in ``unit``, 0 < LOW < HIGH."""
+    def parse(text):
+        parts = text.split(":")
+        if len(parts) != 2:
+            raise argparse.ArgumentTypeError(
+                f"expected LOW:HIGH in {unit}, e.g. {example}, not {text!r}")
+        try:
+            low, high = (float(p) for p in parts)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected LOW:HIGH numbers in {unit}, not {text!r}")
+        if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
+            raise argparse.ArgumentTypeError(f"need 0 < LOW < HIGH, not {text!r}")
+        return low, high
+    return parse
+
+
+#: ``LOW:HIGH`` natural frequencies [Hz] and speeds [km/h].
+_frequency_range = _range_type("Hz", "1:5.6")
+_speed_range = _range_type("km/h", "4:60")
 
 
 def _mm(value):
@@ -279,17 +287,7 @@ def cmd_risk(args):
 
 def cmd_vehicle_study(args):
     from corrugation.model import road, suspension
-    if args.points < 2:
-        raise UserError(f"--points must be >= 2, not {args.points}")
-    if args.passages < 1:
-        raise UserError(f"--passages must be >= 1, not {args.passages}")
-    errors.check_budget("--points", args.points, STUDY_MAX_POINTS, "points",
-                        "cli.STUDY_MAX_POINTS")
-    errors.check_budget("--passages", args.passages, STUDY_MAX_PASSAGES, "passages",
-                        "cli.STUDY_MAX_PASSAGES")
-    errors.check_budget("--points x --passages", args.points * args.passages,
-                        STUDY_MAX_TRAVERSALS, "traversals",
-                        "cli.STUDY_MAX_TRAVERSALS: about 4 minutes on 2 cores")
+    _check_study_size(args.points, args.passages)
     if not args.speed_kmh > 0:
         raise UserError(f"--speed-kmh must be > 0, not {args.speed_kmh:g}")
     for name in ("mass_kg", "unsprung_mass_kg"):
@@ -310,12 +308,13 @@ def cmd_vehicle_study(args):
           f"{args.tyre_stiffness / 1e3:g} kN/m tyre, {study['speed_kmh']:g} km/h, "
           f"{args.passages} passages over a {road.RoadParameters().length_m:g} m stretch")
     print(f"  {'f [Hz]':>7} {'hop [Hz]':>9} {'waves':>6} {'wavelength':>11} {'height':>9} "
-          f"{'acceleration':>14}")
+          f"{'off snow':>9} {'load var.':>10} {'sine accel.':>13}")
     for p in study["points"]:
         wl = "-" if not math.isfinite(p["wavelength_m"]) else f"{p['wavelength_m']:.2f} m"
         print(f"  {p['frequency_hz']:>7.2f} {p['wheel_hop_hz']:>9.2f} {p['wave_number']:>6} {wl:>11} "
               f"{p['predicted_height_m'] * 1e3:>6.1f} mm "
-              f"{p['vertical_acceleration_m_s2']:>8.1f} m/s^2")
+              f"{p['off_ground_fraction']:>9.1%} {p['load_variation']:>10.2f} "
+              f"{p['vertical_acceleration_m_s2']:>7.1f} m/s^2")
     fit = study["fit"]
     if fit:
         print(f"eq. 8 fit: n = {fit['alpha']:.3f} f^{fit['beta']:.3f} (r2 {fit['r2']:.3f})")
@@ -324,7 +323,52 @@ def cmd_vehicle_study(args):
         print(f"  in the wheel-hop frequency: n = {hop['alpha']:.3f} f_hop^{hop['beta']:.3f}"
               f" (r2 {hop['r2']:.3f})")
     low, high = study["recommended_frequency_hz"]
-    print(f"suspension band with the least ripple acceleration: {low:.2f}-{high:.2f} Hz")
+    print(f"suspension band with the least wheel-load variation on the ripples it "
+          f"leaves: {low:.2f}-{high:.2f} Hz")
+    return 0
+
+
+def _check_study_size(points, passages):
+    """The budgets of a study's points and passages (one-line refusals)."""
+    if points < 2:
+        raise UserError(f"--points must be >= 2, not {points}")
+    if passages < 1:
+        raise UserError(f"--passages must be >= 1, not {passages}")
+    errors.check_budget("--points", points, STUDY_MAX_POINTS, "points",
+                        "cli.STUDY_MAX_POINTS")
+    errors.check_budget("--passages", passages, STUDY_MAX_PASSAGES, "passages",
+                        "cli.STUDY_MAX_PASSAGES")
+    errors.check_budget("--points x --passages", points * passages,
+                        STUDY_MAX_TRAVERSALS, "traversals",
+                        "cli.STUDY_MAX_TRAVERSALS: about 4 minutes on 2 cores")
+
+
+def cmd_speed_study(args):
+    from corrugation.model import speed
+    _check_study_size(args.points, args.passages)
+    study = speed.speed_study(args.speed_range, points=args.points, passages=args.passages,
+                              progress=None if args.json else _progress("speed-study",
+                                                                        "speeds"))
+    if args.json:
+        _json(study)
+        return 0
+    print(f"Road speed study: the reference car, {study['passages']} passages per speed, "
+          f"over the default snow")
+    print(f"  {'speed':>10} {'ripples':>8} {'wavelength':>11} {'height':>9} "
+          f"{'off snow':>9} {'load var.':>10}")
+    for p in study["points"]:
+        wl = "-" if p["wavelength_m"] is None else f"{p['wavelength_m']:.2f} m"
+        print(f"  {p['speed_kmh']:>5.1f} km/h {'yes' if p['has_ripples'] else 'no':>8} "
+              f"{wl:>11} {p['predicted_height_m'] * 1e3:>6.1f} mm "
+              f"{p['off_ground_fraction']:>9.1%} {p['load_variation']:>10.2f}")
+    onset = study["onset_speed_kmh"]
+    print("onset speed: " + ("none in the range" if onset is None else f"{onset:.1f} km/h")
+          + f" (the road mode's eq. 5 critical speed, {study['critical_speed_kmh']:g} km/h,"
+          " is an input: this onset is not a model output)")
+    for name, met in study["checks"].items():
+        print(f"  {'met' if met else 'NOT met'}: {name.replace('_', ' ')}")
+    print("unvalidated: the road mode's heights and onset are not checked against road "
+          "measurements (docs/MODEL.md)")
     return 0
 
 
@@ -366,8 +410,8 @@ def cmd_fit_site(args):
 
 
 def _register_road_commands(sub):
-    """The road-mode subcommands: risk, vehicle-study, fit-site."""
-    from corrugation.model import road, suspension
+    """The road-mode subcommands: risk, vehicle-study, speed-study, fit-site."""
+    from corrugation.model import road, speed, suspension
     rsk = sub.add_parser(
         "risk", help="a triggered day's simulated ripples, risk level and advice",
         description="Simulate the day's qualifying hours with its traffic on the site's "
@@ -417,6 +461,27 @@ def _register_road_commands(sub):
                      f"{road.REFERENCE_TYRE_STIFFNESS_N_PER_M:g})")
     veh.add_argument("--json", action="store_true", help="print one JSON object")
     veh.set_defaults(handler=cmd_vehicle_study)
+
+    spd = sub.add_parser(
+        "speed-study", help="ripples, their height and the ride against vehicle speed",
+        description="Sweep the reference car's speed, simulate the ripples its passages "
+        "leave on the default snow (the road mode), measure their wavelength and crest "
+        "to trough, drive the same car over them (time off the snow, wheel-load "
+        "variation) and give the onset speed. The road mode's onset is its eq. 5 "
+        "critical speed, an input: the output says so, and which road targets hold.")
+    spd.add_argument("--speed-range", type=_speed_range, metavar="LOW:HIGH",
+                     default=speed.DEFAULT_SPEED_RANGE_KMH,
+                     help="speeds [km/h] (default {:g}:{:g})".format(
+                         *speed.DEFAULT_SPEED_RANGE_KMH))
+    spd.add_argument("--points", type=_count, default=speed.DEFAULT_POINTS,
+                     help=f"speeds swept (default {speed.DEFAULT_POINTS}, at most "
+                     f"{STUDY_MAX_POINTS})")
+    spd.add_argument("--passages", type=_count, default=speed.DEFAULT_PASSAGES,
+                     help=f"passages per speed (default {speed.DEFAULT_PASSAGES}, at most "
+                     f"{STUDY_MAX_PASSAGES:,}; points x passages at most "
+                     f"{STUDY_MAX_TRAVERSALS:,})")
+    spd.add_argument("--json", action="store_true", help="print one JSON object")
+    spd.set_defaults(handler=cmd_speed_study)
 
     fit = sub.add_parser(
         "fit-site", help="calibrate a site's snow parameters to its observed ripples",

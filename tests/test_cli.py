@@ -1023,8 +1023,9 @@ def test_vehicle_study_json_contract(capsys):
     study = json.loads(out)
     assert len(study["points"]) == 3 and study["speed_kmh"] == 25.0
     for point in study["points"]:
-        assert {"frequency_hz", "wave_number", "wavelength_m",
-                "predicted_height_m"} <= set(point)
+        assert {"frequency_hz", "wave_number", "wavelength_m", "predicted_height_m",
+                "vertical_acceleration_m_s2", "off_ground_fraction",
+                "load_variation"} <= set(point)
     assert [p["frequency_hz"] for p in study["points"]] == [1.0, 2.5, 4.0]
     assert {"alpha", "beta"} <= set(study["fit"]) and study["fit"]["beta"] > 0
     low, high = study["recommended_frequency_hz"]
@@ -1041,6 +1042,42 @@ def test_vehicle_study_json_contract(capsys):
 def test_vehicle_study_errors(capsys, argv, message):
     """Bad ranges and values: one line on stderr, exit 2."""
     code, _, err = run(capsys, "vehicle-study", *argv)
+    assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_speed_study_json_contract(capsys):
+    """speed-study --json: points with the issue's keys and the onset speed."""
+    code, out, _ = run(capsys, "speed-study", "--speed-range", "4:20", "--points", "3",
+                       "--passages", "100", "--json")
+    assert code == 0
+    study = json.loads(out)
+    assert [p["speed_kmh"] for p in study["points"]] == [4.0, 12.0, 20.0]
+    for point in study["points"]:
+        assert {"speed_kmh", "wavelength_m", "predicted_height_m", "has_ripples",
+                "off_ground_fraction"} <= set(point)
+    assert not study["points"][0]["has_ripples"]
+    assert study["onset_speed_kmh"] in (12.0, 20.0)
+    assert study["onset_speed_is_input"] is True and study["validated"] is False
+
+
+def test_speed_study_says_its_onset_is_an_input(capsys):
+    """The table ends with the onset, why it is not an output, and the checks."""
+    code, out, _ = run(capsys, "speed-study", "--speed-range", "4:20", "--points", "2",
+                       "--passages", "50")
+    assert code == 0
+    assert "is an input: this onset is not a model output" in out
+    assert "unvalidated" in out and "height at most field max" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--speed-range", "20:5"], "need 0 < LOW < HIGH"),
+    (["--speed-range", "5-20"], "expected LOW:HIGH in km/h"),
+    (["--speed-range", "1:20"], "resolve this vehicle only above"),
+    (["--points", "1"], "--points must be >= 2"),
+])
+def test_speed_study_errors(capsys, argv, message):
+    """Bad ranges and sizes: one line on stderr, exit 2."""
+    code, _, err = run(capsys, "speed-study", *argv)
     assert code == 2 and message in err and err.count("\n") == 1
 
 

@@ -45,6 +45,13 @@ ROAD_LONG_WAVE_CUTOFF_M = 2.0
 #: Default false-alarm rate of the ripple test [-]: one pure-noise profile in a
 #: hundred is called rippled (measured rates: docs/MODEL.md, "Measuring a profile").
 FALSE_ALARM_RATE = 0.01
+#: A *simulated* profile "has ripples" when its crest to trough has grown to this
+#: many times the initial bed's [-] (the wheel rig's runs below onset end at
+#: 2.7-5.7 mm against 16.6 mm and more above it). A simulated bed has no
+#: measurement noise, so the noise test of a measured profile
+#: (``ProfileMeasure.has_ripples``) is not the criterion: a grown washboard's
+#: spectrum is broad, its peak not far above its neighbours.
+RIPPLE_GROWTH_FACTOR = 3.0
 #: Spectral lines a Hann taper spreads a wave over on each side [lines]: its main
 #: lobe is four lines wide. Open profiles search only lines whose whole lobe lies
 #: above the cut-off, so the removed long waves neither raise nor lower them.

@@ -43,13 +43,9 @@ DEFAULT_CELL_LENGTH_M = 0.002
 #: where nothing grows is 0.41-0.55 mm).
 INITIAL_ROUGHNESS_M = 0.0005
 ROUGHNESS_LENGTH_M = 0.02
-#: A simulated bed "has ripples" when its crest to trough has grown to this many
-#: times the levelled bed's [-] (the rig's runs below onset end at 2.7-5.7 mm
-#: against 16.6 mm and more above it). A simulated bed has no measurement noise,
-#: so the noise test of a measured profile (``ProfileMeasure.has_ripples``) is not
-#: the criterion: a grown washboard's spectrum is broad, its peak not far above
-#: its neighbours.
-RIPPLE_CREST_TROUGH_FACTOR = 3.0
+#: A simulated bed "has ripples" by the rule of simulated profiles
+#: (:data:`corrugation.model.profile.RIPPLE_GROWTH_FACTOR`).
+RIPPLE_CREST_TROUGH_FACTOR = profile.RIPPLE_GROWTH_FACTOR
 
 
 @dataclasses.dataclass(frozen=True)

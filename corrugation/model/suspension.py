@@ -12,16 +12,21 @@ frequency, as a stiffer spring raises the lab oscillator's.
 The paper's conclusion is that a softer suspension makes fewer ripples (its
 criterion is the wave number alone, with the final height "nearly identical" across
 f). On a road with a real suspension's damping the heights differ too, so the band
-recommended here minimises what a driver feels of both, the vertical acceleration
-amplitude the ripples impose at the study speed, ``a = (H / 2) (2 pi v / lambda)^2``
-[m/s^2] (H the crest-to-trough height, lambda the wavelength): fewer, longer ripples
-and lower ones both lower it.
+recommended here is chosen from what the ripples do to the vehicle that made them:
+the same quarter car drives over the road it left (:mod:`corrugation.model.ride`:
+the tyre in series with the snow, its static load, lift-off allowed), and the band
+is the one of the least rms wheel-load variation (the dynamic load coefficient;
+then the least time off the snow, then the lowest ripples). The vertical
+acceleration of a wheel that would follow a sine of the ripples' height and
+wavelength, ``a = (H / 2) (2 pi v / lambda)^2`` [m/s^2], is still reported
+(``vertical_acceleration_m_s2``) but chooses nothing: a tyre does not follow short
+ripples, it leaves them (issue 14).
 """
 
 import numpy as np
 
 from corrugation.model import fleet as fleet_model
-from corrugation.model import powerlaw, road
+from corrugation.model import powerlaw, ride, road
 from corrugation.parallel import ordered_map
 
 #: Default frequency range of the study [Hz] (the paper's Fig. 14: about 1 to 5.6 Hz).
@@ -35,7 +40,7 @@ DEFAULT_POINTS = 12
 DEFAULT_PASSAGES = 300
 #: Seeds of the initial roughness per frequency (heights averaged, median waves).
 DEFAULT_SEEDS = 3
-#: A frequency belongs to the recommended band when its vertical acceleration is
+#: A frequency belongs to the recommended band when its wheel-load variation is
 #: within this fraction of the range above the smallest [-].
 BAND_TOLERANCE = 0.1
 
@@ -100,7 +105,10 @@ def study_point(frequency_hz, *, speed_kmh=DEFAULT_SPEED_KMH,
         ``frequency_hz``, ``wheel_hop_hz`` (the simulated wheel's natural frequency,
         eq. 7), ``wave_number`` (median waves on the stretch), ``wavelength_m``
         (stretch / waves), ``predicted_height_m`` (mean crest to trough measured
-        after the last passage), ``vertical_acceleration_m_s2``.
+        after the last passage), ``vertical_acceleration_m_s2`` (of a wheel that
+        would follow a sine of that height and wavelength), and the ride of the same
+        vehicle over the roads it left (:func:`corrugation.model.ride.ride_metrics`,
+        means over the seeds): ``off_ground_fraction`` and ``load_variation``.
     """
     snow = snow or road.SnowParameters()
     road_params = road_params or road.RoadParameters()
@@ -109,42 +117,51 @@ def study_point(frequency_hz, *, speed_kmh=DEFAULT_SPEED_KMH,
                         unsprung_mass_kg=unsprung_mass_kg,
                         tyre_stiffness_n_per_m=tyre_stiffness_n_per_m,
                         damper_frequency_hz=damper_frequency_hz)
-    waves, heights = [], []
+    waves, heights, rides = [], [], []
     for seed in range(seeds):
         run = road.simulate_road(np.repeat(one, passages), snow,
                                  road_params.replace(seed=seed))
         waves.append(run.wave_number)
         heights.append(run.crest_trough_m())
+        rides.append(ride.ride_metrics(
+            run.final_profile_m, run.cell_length_m, speed_m_s, sprung_mass_kg=mass_kg,
+            suspension_frequency_hz=frequency_hz, damping_ratio=damping_ratio,
+            unsprung_mass_kg=unsprung_mass_kg, tyre_stiffness_n_per_m=tyre_stiffness_n_per_m,
+            damper_frequency_hz=damper_frequency_hz))
     n = int(np.median(waves))
     wavelength = road_params.length_m / n if n else float("inf")
     height = float(np.mean(heights))
     return {"frequency_hz": float(frequency_hz), "wheel_hop_hz": float(one["frequency_hz"][0]),
             "wave_number": n, "wavelength_m": wavelength, "predicted_height_m": height,
             "vertical_acceleration_m_s2": float(
-                vertical_acceleration_m_s2(height, wavelength, speed_m_s))}
+                vertical_acceleration_m_s2(height, wavelength, speed_m_s)),
+            "off_ground_fraction": float(np.mean([r["off_ground_fraction"] for r in rides])),
+            "load_variation": float(np.mean([r["load_variation"] for r in rides]))}
 
 
 def recommended_band(points, tolerance=BAND_TOLERANCE):
-    """The contiguous frequency band around the least vertical acceleration.
+    """The contiguous frequency band around the least wheel-load variation.
 
     Parameters
     ----------
     points : list of dict
         From :func:`study_point`, in increasing frequency.
     tolerance : float, optional
-        Share of the acceleration range above the minimum still accepted [-].
+        Share of the load-variation range above the minimum still accepted [-].
 
     Returns
     -------
     list of float
         ``[low, high]`` [Hz].
     """
-    severity = np.array([p["vertical_acceleration_m_s2"] for p in points])
+    severity = np.array([p["load_variation"] for p in points])
+    off = np.array([p["off_ground_fraction"] for p in points])
     heights = np.array([p["predicted_height_m"] for p in points])
     limit = severity.min() + tolerance * (severity.max() - severity.min())
     ok = severity <= limit
-    # The best point: least acceleration, then lowest height; grow the band around it.
-    best = min(np.flatnonzero(ok), key=lambda i: (severity[i], heights[i]))
+    # The best point: least load variation, then least time off the snow, then the
+    # lowest ripples; grow the band around it.
+    best = min(np.flatnonzero(ok), key=lambda i: (severity[i], off[i], heights[i]))
     low = high = best
     while low > 0 and ok[low - 1]:
         low -= 1

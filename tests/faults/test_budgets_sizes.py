@@ -32,6 +32,8 @@ CORRUGATION = str(pathlib.Path(sys.executable).with_name("corrugation"))
     (["vehicle-study", "--points", "1e6"], "--points"),
     (["vehicle-study", "--passages", "1e9"], "--passages"),
     (["vehicle-study", "--points", "150", "--passages", "5000"], "--points x --passages"),
+    (["speed-study", "--points", "1e6"], "--points"),
+    (["speed-study", "--points", "150", "--passages", "5000"], "--points x --passages"),
     (["reproduce", "--seeds", "1e6", "--no-figures"], "--seeds"),
 ])
 def test_a_size_over_its_budget_is_refused_with_the_budget(capfd, argv, budget):

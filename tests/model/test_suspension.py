@@ -23,12 +23,23 @@ def test_vehicle_study_counts_more_waves_at_higher_frequency():
     assert 1.0 <= low <= high <= 5.0
 
 
-def test_recommended_band_is_around_the_least_acceleration():
-    """The band grows from the minimum while within the tolerance."""
+def test_recommended_band_is_around_the_least_load_variation():
+    """The band grows from the least wheel-load variation while within the tolerance;
+    the sine's vertical acceleration chooses nothing."""
     points = [{"frequency_hz": f, "predicted_height_m": 0.01, "wave_number": 1,
-               "vertical_acceleration_m_s2": a}
-              for f, a in ((1.0, 5.0), (2.0, 1.0), (3.0, 1.2), (4.0, 9.0))]
+               "vertical_acceleration_m_s2": a, "load_variation": lv,
+               "off_ground_fraction": 0.0}
+              for f, a, lv in ((1.0, 1.0, 0.5), (2.0, 9.0, 0.1), (3.0, 9.0, 0.12),
+                               (4.0, 1.0, 0.9))]
     assert suspension.recommended_band(points, tolerance=0.1) == [2.0, 3.0]
+
+
+def test_vehicle_study_points_carry_the_ride_metrics():
+    """Each point has the ride over the roads it left, within their ranges."""
+    study = suspension.vehicle_study((1.0, 3.0), points=2, passages=100, seeds=1)
+    for p in study["points"]:
+        assert 0.0 <= p["off_ground_fraction"] <= 1.0
+        assert p["load_variation"] >= 0.0
 
 
 @pytest.mark.parametrize("height, wavelength, speed, expected", [
