@@ -204,3 +204,20 @@ def test_a_kept_damper_follows_its_own_frequency():
     base = road.passages(300.0, 1.2, 0.3, 5.0, snow, rp)
     assert kept["damping_n_s_per_m"][0] == pytest.approx(base["damping_n_s_per_m"][0])
     assert kept["spring_n_per_m"][0] > base["spring_n_per_m"][0]
+
+
+def test_campus_gate_afternoon_in_order_of_magnitude():
+    """Fig. 5's afternoon: ripples visible after some hundred passages and growth
+    stopping after several hundred more, not after tens or tens of thousands."""
+    snow, stretch = road.SnowParameters(), road.RoadParameters()
+    one = road.passages(road.REFERENCE_SPRUNG_MASS_KG, road.REFERENCE_SUSPENSION_HZ, 0.3,
+                        20 / 3.6, snow, stretch)
+    record = np.zeros(2000, bool)
+    record[9::10] = True
+    run = road.simulate_road(np.repeat(one, record.size), snow, stretch, record=record)
+    heights = np.array([road.measured_crest_trough_m(h) for h in run.history_m])
+    passed = np.flatnonzero(record) + 1
+    visible = passed[np.argmax(heights >= 0.01)]
+    stopped = passed[np.argmax(heights >= 0.95 * heights.max())]
+    assert 50 <= visible <= 1000
+    assert 300 <= stopped - visible <= 5000
