@@ -1,17 +1,29 @@
-"""Ripple detector benchmarks: accuracy on held-out frames, speed against JPEG decoding.
+"""Ripple detector benchmarks: accuracy on held-out families, speed against decoding.
 
 Run: ``.venv/bin/python benchmarks/bench_detector.py`` (``make bench-detector``).
 
-Accuracy
-    Renders the held-out split of ``corrugation.pipeline.vision.training`` (conditions
-    outside the training recipe's ranges, see that module) and runs
+Held-out families
+    Renders the training recipe (``--train-frames``, every scene family of
+    ``corrugation.pipeline.vision.training.FAMILIES`` in its share) and, from other
+    seeds and snow surfaces, ``--family-frames`` evaluation frames of each family.
+    Each family is scored by a model fitted on the training windows of all the
+    other families (``heldout.leave_one_family_out``: the family is unseen), and by
+    the shipped model (or ``--model``). Prints per family and mode the frames
+    analysed, precision, recall, the share of smooth frames flagged and ROC AUC
+    (within the family; for the look-alike negatives, against the core family's
+    rippled frames). Target: ROC AUC >= 0.95 on every held-out family.
+
+First model's split
+    Renders the held-out split of the first model (``training.HELDOUT_V1``:
+    conditions outside the core's ranges) and runs
     :func:`detect.analyze_frame` with the shipped model, calibrated with each frame's
     exact camera and uncalibrated. Prints precision and recall at the model's
     threshold, ROC AUC, and the median and 90th percentile of the relative
     wavelength error on rippled frames that passed QC (calibrated). Targets: ROC AUC
     >= 0.95 and median wavelength error <= 10 % on calibrated frames. With
     ``../shared/data/images/textures`` present, the real textures' scores are
-    printed too (uncalibrated; all should read "no ripples").
+    printed too (uncalibrated and as a calibrated top view; all should read "no
+    ripples").
 
 Speed
     Writes 1280 x 960 JPEG frames of the default camera, then, in one run and
@@ -28,6 +40,7 @@ Speed
 import argparse
 import concurrent.futures
 import dataclasses
+import functools
 import os
 import pathlib
 import statistics
@@ -39,21 +52,63 @@ import cv2
 import numpy as np
 from sklearn.metrics import precision_score, recall_score, roc_auc_score
 
-from corrugation.pipeline.vision import detect, presence, scenes, training
+from corrugation.pipeline.vision import detect, features, heldout, presence, scenes, training
+
+#: Pixel size of a texture photo read as a calibrated top view [m]: 2.5 cm, so
+#: its 512 px span 12.8 m, as the paving negatives are read.
+TEXTURE_PIXEL_M = training.PAVING_PIXEL_M
 
 
-def accuracy(n_frames, seed, workers):
-    """Held-out accuracy table (printed)."""
+def families(train_frames, family_frames, seed, workers, model):
+    """Held-out family tables (printed)."""
+    started = time.perf_counter()
+    drawn = training.draw_scenes("train", train_frames, 0)
+    train = training.labelled_windows([s for _, s in drawn], workers=workers,
+                                      families=[f for f, _ in drawn])
+    evaluation = {}
+    for family in training.FAMILIES:
+        specs = training.scene_specs(family, family_frames, seed)
+        evaluation[family] = training.labelled_windows(specs, workers=workers,
+                                                       paving=False)["frames"]
+    print(f"held-out families: {train_frames} training frames (seed 0) and"
+          f" {family_frames} frames of each of {len(evaluation)} families (seed {seed})"
+          f" rendered and measured in {time.perf_counter() - started:.0f} s")
+    left_out = heldout.leave_one_family_out(train, evaluation)
+    shipped = heldout.model_family_metrics(model, evaluation)
+    for mode in presence.MODES:
+        print(f"{mode}: left-out = fitted without the family; model = {model.version}"
+              f" (AUC of a family without ripples: against the core's rippled frames)")
+        print(f"  {'family':<10} {'frames':>7} | {'left-out: P':>11} {'R':>5} {'flag':>5}"
+              f" {'AUC':>6} | {'model: P':>8} {'R':>5} {'flag':>5} {'AUC':>6}")
+        for family in evaluation:
+            a, b = left_out[family][mode], shipped[family][mode]
+            print(f"  {family:<10} {a['analysed']:>3}/{a['frames']:<3} |"
+                  f" {_fmt(a['precision']):>11} {_fmt(a['recall']):>5}"
+                  f" {_fmt(a['flagged']):>5} {_fmt(a['roc_auc'], 3):>6} |"
+                  f" {_fmt(b['precision']):>8} {_fmt(b['recall']):>5}"
+                  f" {_fmt(b['flagged']):>5} {_fmt(b['roc_auc'], 3):>6}")
+        worst = min((left_out[f][mode]["roc_auc"], f) for f in evaluation
+                    if left_out[f][mode]["roc_auc"] is not None)
+        print(f"  lowest left-out AUC {worst[0]:.3f} ({worst[1]}; target >= 0.95)")
+
+
+def _fmt(value, digits=2):
+    """A metric, or '-' when undefined."""
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def accuracy(n_frames, seed, workers, model):
+    """Held-out accuracy table of the first model's split (printed)."""
     specs = training.scene_specs("heldout", n_frames, seed)
-    model = presence.default_model()
     started = time.perf_counter()
     with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as pool:
-        rows = list(pool.map(_score_frame, specs, chunksize=4))
-    print(f"held-out split: {n_frames} frames rendered and analysed in"
+        rows = list(pool.map(functools.partial(_score_frame, model=model), specs,
+                             chunksize=4))
+    print(f"first model's held-out split: {n_frames} frames rendered and analysed in"
           f" {time.perf_counter() - started:.0f} s (model {model.version})")
     print(f"{'mode':<13} {'frames ok':>9} {'precision':>9} {'recall':>7} {'ROC AUC':>8}"
           f" {'median λ err':>13} {'p90 λ err':>10}")
-    for mode in ("calibrated", "uncalibrated"):
+    for mode in presence.MODES:
         ok = [r for r in rows if r[mode]["frame_ok"]]
         truth = np.array([r["present"] for r in ok])
         score = np.array([r[mode]["ripple_score"] for r in ok])
@@ -72,16 +127,22 @@ def accuracy(n_frames, seed, workers):
             verdict = ("QC: " + result["reason"] if not result["frame_ok"] else
                        "ripples" if result["ripple_present"] else "no ripples")
             score = result["ripple_score"]
-            print(f"  texture {path.name:<11} score"
-                  f" {'-' if score is None else f'{score:.3f}':>6}  {verdict}")
+            image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+            top = [model.score(features.ripple_features(
+                image, pixel_size_m=TEXTURE_PIXEL_M, band_m=band), "calibrated")
+                for band in detect.sub_bands(detect.ROAD_BAND_M)]
+            print(f"  texture {path.name:<11} uncalibrated score"
+                  f" {'-' if score is None else f'{score:.3f}':>6}  {verdict};"
+                  f" as a top view {max(top):.3f}"
+                  f" ({'ripples' if max(top) >= model.threshold('calibrated') else 'no ripples'})")
 
 
-def _score_frame(spec):
+def _score_frame(spec, model):
     image, truth = scenes.render_scene(spec)
     row = {"present": truth.ripple_present, "wavelength_m": truth.ripple_wavelength_m}
     for mode, calibration in (("calibrated", training.truth_calibration(truth)),
                               ("uncalibrated", None)):
-        row[mode] = detect.analyze_frame(image, calibration)
+        row[mode] = detect.analyze_frame(image, calibration, model=model)
     return row
 
 
@@ -134,18 +195,27 @@ def speed(n_files, repeats, workers):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=200,
-                        help="held-out frames for the accuracy part (default 200)")
+                        help="frames of the first model's held-out split (default 200)")
+    parser.add_argument("--train-frames", type=int, default=400,
+                        help="training frames of the held-out family fits (default 400)")
+    parser.add_argument("--family-frames", type=int, default=30,
+                        help="evaluation frames per family (default 30)")
     parser.add_argument("--seed", type=int, default=1, help="held-out seed (default 1)")
+    parser.add_argument("--model", help="model file to score (default: the shipped one)")
     parser.add_argument("--files", type=int, default=24,
                         help="JPEG files for the speed part (default 24)")
     parser.add_argument("--repeats", type=int, default=4,
                         help="passes over the files per timing (default 4)")
+    parser.add_argument("--skip-families", action="store_true")
     parser.add_argument("--skip-accuracy", action="store_true")
     parser.add_argument("--skip-speed", action="store_true")
     args = parser.parse_args(argv)
     workers = os.cpu_count() or 1
+    model = presence.load_model(args.model) if args.model else presence.default_model()
+    if not args.skip_families:
+        families(args.train_frames, args.family_frames, args.seed, workers, model)
     if not args.skip_accuracy:
-        accuracy(args.frames, args.seed, workers)
+        accuracy(args.frames, args.seed, workers, model)
     if not args.skip_speed:
         speed(args.files, args.repeats, workers)
     return 0

@@ -92,6 +92,8 @@ import cv2
 import numba
 import numpy as np
 
+from corrugation.pipeline.vision import road_surfaces
+
 # --- Geometry --------------------------------------------------------------------
 #: Resolution of the road texture [px/m]: a 0.1 m ripple still spans 6 texels.
 TEXTURE_PX_PER_M = 64.0
@@ -324,7 +326,8 @@ VIEW_FIELDS = ("image_width_px", "image_height_px", "camera_height_m",
 #: albedo, tire tracks and markings (:func:`snow_surface`).
 SURFACE_FIELDS = ("road_width_m", "snow_texture_seed", "snow_roughness",
                   "tire_track_count", "tire_track_width_m", "tire_track_darkness",
-                  "lane_markings")
+                  "lane_markings", "surface_material", "puddle_cover", "road_marking",
+                  "rumble_strips", "plough_ridge_spacing_m")
 
 # --- A day ---------------------------------------------------------------------------
 #: Mean number of vehicles in a frame of :func:`render_day` [-].
@@ -398,6 +401,27 @@ class SceneSpec:
         [m]; None: no pole.
     vehicle_count : int
         Number of vehicles on the road [-].
+    surface_material : str
+        What the road is made of: ``"snow"`` (the default) or one of
+        :data:`road_surfaces.MATERIALS` (gravel, dirt, asphalt, brick, setts,
+        slabs); roads without snow have grass verges instead of snowbanks.
+        ``snow_roughness`` scales their relief and grain too.
+    puddle_cover : float
+        Share of the road under standing water or slush [-], 0 to 1.
+    road_marking : str or None
+        ``"zebra"`` (a crossing's bars along the road) or ``"bars"`` (a group of
+        transverse bars), painted near the camera; None: none.
+    rumble_strips : str or None
+        ``"milled"`` (grooves, in transverse groups or on the shoulders) or
+        ``"raised"`` (white bars in transverse groups); None: none.
+    plough_ridge_spacing_m : float or None
+        Spacing across the road of the ridges a plough leaves along it [m]; None:
+        none.
+    fence_post_spacing_m : float or None
+        Spacing of the pickets of a fence along the right road edge [m]; its
+        shadows cross the road when the sun is low on that side. None: no fence.
+    tree_shadow_cover : float
+        Share of the road in the shadow of bare trees when the sun shines [-].
     snowfall_flakes_per_mpx : float
         Falling snow: flakes per megapixel of frame [1/Mpx]; 0 none, about 500
         light, 3000 heavy.
@@ -438,6 +462,13 @@ class SceneSpec:
     overcast: float = 0.2
     pole_distance_m: float | None = 12.0
     vehicle_count: int = 0
+    surface_material: str = "snow"
+    puddle_cover: float = 0.0
+    road_marking: str | None = None
+    rumble_strips: str | None = None
+    plough_ridge_spacing_m: float | None = None
+    fence_post_spacing_m: float | None = None
+    tree_shadow_cover: float = 0.0
     snowfall_flakes_per_mpx: float = 0.0
     sensor_noise_dn: float = 2.0
     jpeg_quality: int | None = 90
@@ -465,6 +496,16 @@ class SceneSpec:
             (1 <= self.day_of_year <= 366, "day_of_year"),
             (0 <= self.overcast <= 1, "overcast"),
             (self.vehicle_count >= 0, "vehicle_count"),
+            (self.surface_material == "snow"
+             or self.surface_material in road_surfaces.MATERIALS, "surface_material"),
+            (0 <= self.puddle_cover < 1, "puddle_cover"),
+            (self.road_marking in (None, "zebra", "bars"), "road_marking"),
+            (self.rumble_strips in (None, "milled", "raised"), "rumble_strips"),
+            (self.plough_ridge_spacing_m is None or self.plough_ridge_spacing_m > 0,
+             "plough_ridge_spacing_m"),
+            (self.fence_post_spacing_m is None or self.fence_post_spacing_m > 0,
+             "fence_post_spacing_m"),
+            (0 <= self.tree_shadow_cover < 1, "tree_shadow_cover"),
             (self.snowfall_flakes_per_mpx >= 0, "snowfall_flakes_per_mpx"),
             (self.sensor_noise_dn >= 0, "sensor_noise_dn"),
             (self.jpeg_quality is None or 1 <= self.jpeg_quality <= 100,
@@ -560,6 +601,10 @@ class _Surface:
     height_m: np.ndarray        # relief without ripples (RxC) [m]
     albedo: np.ndarray          # albedo without ripples or paint (RxC) [-]
     paint: np.ndarray | None    # paint coverage of the markings (RxC) [-], or None
+    road_share: np.ndarray | None  # 1 on the road, 0 on the verge (RxC) [-]: the
+                                # colours' blend; None on snow (no tint)
+    road_bgr: np.ndarray        # colour of the road material (3,) [-]
+    verge_bgr: np.ndarray       # colour of the verge (3,) [-]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -1129,7 +1174,7 @@ def shadow_masks(spec, stretch, light, vehicles, shape):
     Parameters
     ----------
     spec : SceneSpec
-        Uses ``pole_distance_m`` and ``road_width_m``.
+        Uses ``pole_distance_m``, ``tree_shadow_cover`` and ``road_width_m``.
     stretch : tuple of float
         Rendered road (start, end) [m].
     light : _Light
@@ -1178,6 +1223,10 @@ def shadow_masks(spec, stretch, light, vehicles, shape):
                                   .astype(np.float32))[:, 0]
             cv2.fillConvexPoly(shadow, mask_vertices(hull), 1.0, cv2.LINE_8,
                                DRAW_SHIFT_BITS)
+        if spec.tree_shadow_cover > 0:
+            shadow = np.maximum(shadow, road_surfaces.canopy_shadow(
+                _sub_stream(spec, SUB_STREAM_CANOPY), small, MASK_PX_PER_M,
+                spec.tree_shadow_cover, fractal_noise))
     for vehicle in vehicles:
         cv2.fillConvexPoly(occlusion, mask_vertices(
             _footprint_m(vehicle, VEHICLE_OCCLUSION_MARGIN_M)), 1.0, cv2.LINE_8,
@@ -1197,6 +1246,29 @@ def shadow_masks(spec, stretch, light, vehicles, shape):
     else:
         occlusion = None
     return shadow, occlusion
+
+
+def _fence_x_m(spec):
+    """Across-road position of the fence line [m]: beyond the right road edge."""
+    return spec.road_width_m / 2 + road_surfaces.FENCE_SETBACK_M
+
+
+def _fence_picket_share(spec):
+    """Picket width over spacing of the spec's fence [-], fixed by the scene's seed."""
+    return float(_sub_stream(spec, SUB_STREAM_CANOPY + 1).uniform(
+        *road_surfaces.FENCE_PICKET_SHARE))
+
+
+def _fence_shadow(spec, light, surface):
+    """The fence's shadow on the road texture (RxC) [-], zero without direct sun."""
+    sun = light.sun_direction
+    if sun[2] <= 0:
+        return np.zeros(surface.shape, np.float32)
+    horizontal = np.hypot(sun[0], sun[1])
+    return road_surfaces.fence_shadow(
+        surface.x_m, surface.y_m, -sun[:2] / horizontal, horizontal / sun[2],
+        _fence_x_m(spec), spec.fence_post_spacing_m, _fence_picket_share(spec),
+        PENUMBRA_M)
 
 
 def bank_shadow_bounds(light, edges_m):
@@ -1284,12 +1356,26 @@ def _snow_surface(spec, stretch):
                   for side in (-1, 1))
     outside = np.maximum(edges[0] - x_m, x_m - edges[1])   # distance onto a bank [m]
     bank = _smoothstep(outside / BANK_RISE_M)
-    height = BANK_HEIGHT_M * bank + spec.snow_roughness * fractal_noise(
-        rng, shape, TEXTURE_PX_PER_M, SNOW_RELIEF_OCTAVES)
-    albedo = (ROAD_SNOW_ALBEDO + (BANK_SNOW_ALBEDO - ROAD_SNOW_ALBEDO)
-              * _smoothstep(outside / BANK_ALBEDO_BLEND_M + 0.5))
-    albedo *= 1 + spec.snow_roughness * fractal_noise(rng, shape, TEXTURE_PX_PER_M,
-                                                      SNOW_ALBEDO_OCTAVES)
+    road_share = None
+    no_tint = np.ones(3, np.float32)
+    road_bgr = verge_bgr = no_tint
+    if spec.surface_material == "snow":
+        height = BANK_HEIGHT_M * bank + spec.snow_roughness * fractal_noise(
+            rng, shape, TEXTURE_PX_PER_M, SNOW_RELIEF_OCTAVES)
+        albedo = (ROAD_SNOW_ALBEDO + (BANK_SNOW_ALBEDO - ROAD_SNOW_ALBEDO)
+                  * _smoothstep(outside / BANK_ALBEDO_BLEND_M + 0.5))
+        albedo *= 1 + spec.snow_roughness * fractal_noise(rng, shape, TEXTURE_PX_PER_M,
+                                                          SNOW_ALBEDO_OCTAVES)
+    else:
+        height, albedo, road_share = _bare_road(spec, shape, x_m, y_m, outside)
+        height += BANK_HEIGHT_M * bank
+        road_bgr = road_surfaces.unit_luminance_bgr(
+            road_surfaces.MATERIALS[spec.surface_material].bgr, LUMINANCE_BGR)
+        verge_bgr = road_surfaces.unit_luminance_bgr(road_surfaces.VERGE.bgr,
+                                                     LUMINANCE_BGR)
+    on_road = (road_share if road_share is not None
+               else 1 - _smoothstep(outside / BANK_ALBEDO_BLEND_M + 0.5))
+    height, albedo = _patterns(spec, stretch, shape, x_m, y_m, on_road, height, albedo)
     track_half = spec.tire_track_width_m / 2 + TRACK_EDGE_M / 2
     for centre in wheel_path_positions_m(spec):
         meander = fractal_noise(rng, (shape[0], 1), TEXTURE_PX_PER_M,
@@ -1304,12 +1390,93 @@ def _snow_surface(spec, stretch):
             (track_half - offset) / TRACK_EDGE_M)
     paint = None
     if spec.lane_markings:
-        paint = _frozen(marking_paint(spec, x_m, y_m, np.random.default_rng(
-            (spec.snow_texture_seed, STREAM_TEXTURE, 2))))
+        paint = marking_paint(spec, x_m, y_m, np.random.default_rng(
+            (spec.snow_texture_seed, STREAM_TEXTURE, 2)))
+    painted = _painted_patterns(spec, stretch, x_m, y_m)
+    if painted is not None:
+        if spec.surface_material == "snow":
+            # Snow lies on the paint in patches, as on the lane markings.
+            cover = fractal_noise(np.random.default_rng(
+                (spec.snow_texture_seed, STREAM_TEXTURE, 12)), shape, TEXTURE_PX_PER_M,
+                PAINT_WEAR_OCTAVES)
+            painted *= cover > np.quantile(cover[::16, ::16], PAINT_SNOW_COVER)
+        paint = painted if paint is None else np.maximum(paint, painted)
     return _Surface(
         shape=shape, to_texel=_readonly(to_texel), x_m=_frozen(x_m), y_m=_frozen(y_m),
         edges_m=tuple(_frozen(edge) for edge in edges), height_m=_frozen(height),
-        albedo=_frozen(albedo), paint=paint)
+        albedo=_frozen(albedo), paint=None if paint is None else _frozen(paint),
+        road_share=None if road_share is None else _frozen(road_share),
+        road_bgr=_frozen(road_bgr), verge_bgr=_frozen(verge_bgr))
+
+
+#: Streams of the fixed scene's optional surface parts (with STREAM_TEXTURE and the
+#: snow texture seed), apart from the snow's own so that adding one leaves the rest.
+(SUB_STREAM_MATERIAL, SUB_STREAM_VERGE, SUB_STREAM_PUDDLES, SUB_STREAM_MARKING,
+ SUB_STREAM_RUMBLE, SUB_STREAM_RIDGES, SUB_STREAM_CANOPY) = range(5, 12)
+
+
+def _sub_stream(spec, sub_stream):
+    """The generator of one optional surface part of the fixed scene."""
+    return np.random.default_rng((spec.snow_texture_seed, STREAM_TEXTURE, sub_stream))
+
+
+def _bare_road(spec, shape, x_m, y_m, outside):
+    """Relief, albedo and road share of a road without snow, its verges grass."""
+    material = road_surfaces.MATERIALS[spec.surface_material]
+    road_share = (1 - _smoothstep(outside / BANK_ALBEDO_BLEND_M + 0.5)).astype(np.float32)
+    height, albedo = road_surfaces.material_fields(
+        material, _sub_stream(spec, SUB_STREAM_MATERIAL), shape, TEXTURE_PX_PER_M,
+        spec.snow_roughness, fractal_noise)
+    if spec.surface_material in road_surfaces.PAVED:
+        joints, shade = road_surfaces.paving_units(
+            spec.surface_material, _sub_stream(spec, SUB_STREAM_MATERIAL), x_m, y_m)
+        height += joints
+        albedo *= shade
+    verge_height, verge_albedo = road_surfaces.material_fields(
+        road_surfaces.VERGE, _sub_stream(spec, SUB_STREAM_VERGE), shape,
+        TEXTURE_PX_PER_M, 0.5, fractal_noise)
+    height = road_share * height + (1 - road_share) * verge_height
+    albedo = road_share * albedo + (1 - road_share) * verge_albedo
+    return height.astype(np.float32), albedo.astype(np.float32), road_share
+
+
+def _patterns(spec, stretch, shape, x_m, y_m, on_road, height, albedo):
+    """Puddles, rumble strips and plough ridges on the road (height, albedo)."""
+    half = spec.road_width_m / 2
+    if spec.plough_ridge_spacing_m:
+        height = height + on_road * road_surfaces.plough_ridges(
+            _sub_stream(spec, SUB_STREAM_RIDGES), x_m, y_m, spec.plough_ridge_spacing_m,
+            fractal_noise, TEXTURE_PX_PER_M)
+    if spec.rumble_strips:
+        strips, _ = road_surfaces.rumble_strips(
+            spec.rumble_strips, _sub_stream(spec, SUB_STREAM_RUMBLE), x_m, y_m, half,
+            *stretch)
+        height = height + strips
+    if spec.puddle_cover > 0:
+        water = on_road * road_surfaces.puddle_mask(
+            _sub_stream(spec, SUB_STREAM_PUDDLES), shape, TEXTURE_PX_PER_M,
+            spec.puddle_cover, fractal_noise)
+        # Water is flat: the relief under it is levelled to the smooth surface.
+        smooth = cv2.GaussianBlur(height, (0, 0), 0.5 * TEXTURE_PX_PER_M)
+        height = height + water * (smooth - height)
+        albedo = albedo + water * (road_surfaces.PUDDLE_ALBEDO - albedo)
+    return height.astype(np.float32), albedo.astype(np.float32)
+
+
+def _painted_patterns(spec, stretch, x_m, y_m):
+    """Paint of a crossing, transverse bars or raised rumble strips (RxC), or None."""
+    half = spec.road_width_m / 2
+    paint = None
+    if spec.road_marking:
+        paint = road_surfaces.marking_coverage(
+            spec.road_marking, _sub_stream(spec, SUB_STREAM_MARKING), x_m, y_m, half,
+            stretch[0])
+    if spec.rumble_strips == "raised":
+        _, bars = road_surfaces.rumble_strips(
+            spec.rumble_strips, _sub_stream(spec, SUB_STREAM_RUMBLE), x_m, y_m, half,
+            *stretch)
+        paint = bars if paint is None else np.maximum(paint, bars)
+    return paint
 
 
 def road_texture(spec, stretch, light, vehicles):
@@ -1343,6 +1510,8 @@ def road_texture(spec, stretch, light, vehicles):
         _add_ripples(surface.height_m, ripples.along, ripples.across, ripples.profile,
                      ripples.amplitude_m, height)
     shadow, occlusion = shadow_masks(spec, stretch, light, vehicles, shape)
+    if spec.fence_post_spacing_m:
+        shadow = np.maximum(shadow, _fence_shadow(spec, light, surface))
     paint = _NO_FIELD if surface.paint is None else surface.paint
     colour = np.empty(shape + (3,), np.float32)
     _light_texels(
@@ -1351,7 +1520,9 @@ def road_texture(spec, stretch, light, vehicles):
         *bank_shadow_bounds(light, surface.edges_m),
         _NO_FIELD if occlusion is None else occlusion,
         light.sun_direction.astype(np.float32), light.sun_bgr.astype(np.float32),
-        light.sky_bgr.astype(np.float32), colour)
+        light.sky_bgr.astype(np.float32),
+        _NO_FIELD if surface.road_share is None else surface.road_share,
+        surface.road_bgr, surface.verge_bgr, colour)
     return _uniform_border(colour), surface.to_texel.copy()
 
 
@@ -1366,19 +1537,21 @@ def _add_ripples(height, along, across, profile, amplitude, out):
 @_jit
 def _light_texels(height, albedo, along, across, darkening, trough_rows, paint,
                   paint_bgr, shadow, x, bank_after, bank_before, occlusion, sun,
-                  sun_bgr, sky_bgr, out):
+                  sun_bgr, sky_bgr, road_share, road_bgr, verge_bgr, out):
     """Light the snow surface texel by texel, in float32 as the NumPy formulas would.
 
     Slopes are ``numpy.gradient`` of ``height`` (central differences, one-sided at
     the borders); the cosine of the sun on the surface normal, cut by cast and bank
     shadows, gives the direct light, the sky light is cut under vehicles. Empty
     ``along`` means no ripples, empty ``paint`` no markings, empty ``occlusion`` no
-    vehicles.
+    vehicles, empty ``road_share`` no colour (snow): otherwise the albedo takes
+    ``road_bgr`` on the road and ``verge_bgr`` off it, blended by ``road_share``.
     """
     rows, columns = height.shape
     step = np.float32(1 / TEXTURE_PX_PER_M)
     double_step = np.float32(2 / TEXTURE_PX_PER_M)
     rippled, painted, occluded = along.size > 0, paint.size > 0, occlusion.size > 0
+    tinted = road_share.size > 0
     slope_x = np.empty(columns, np.float32)
     for r in range(rows):
         above, below = max(r - 1, 0), min(r + 1, rows - 1)
@@ -1406,8 +1579,11 @@ def _light_texels(height, albedo, along, across, darkening, trough_rows, paint,
                 skylit = np.float32(1) - np.float32(VEHICLE_OCCLUSION) * occlusion[r, c]
             for k in range(3):
                 surface = base
+                if tinted:
+                    surface = base * (verge_bgr[k] + road_share[r, c]
+                                      * (road_bgr[k] - verge_bgr[k]))
                 if painted:
-                    surface = base + paint[r, c] * (paint_bgr[k] - base)
+                    surface = surface + paint[r, c] * (paint_bgr[k] - surface)
                 out[r, c, k] = surface * (skylit * sky_bgr[k] + direct * sun_bgr[k])
 
 
@@ -1722,6 +1898,37 @@ def draw_pole(image, spec, light):
                   colour)
 
 
+def draw_fence(image, spec, light, stretch):
+    """Draw the picket fence: a vertical quad per picket, facing the road.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        HxWx3 float32 image, drawn on in place.
+    spec : SceneSpec
+        Uses ``fence_post_spacing_m``.
+    light : _Light
+        The frame's light.
+    stretch : tuple of float
+        Rendered road (start, end) [m]: the fence runs along it.
+    """
+    spacing = spec.fence_post_spacing_m
+    half = 0.5 * _fence_picket_share(spec) * spacing
+    x = _fence_x_m(spec)
+    # Weathered wood, lit on the face towards the road by sky and a share of sun.
+    colour = POLE_ALBEDO * (light.sky_bgr * HALF_LIT + light.sun_bgr
+                            * max(-light.sun_direction[0], 0.0))
+    first = math.ceil(stretch[0] / spacing)
+    # Far to near, so nearer pickets cover farther ones.
+    for index in range(math.floor(stretch[1] / spacing), first - 1, -1):
+        y = (index + 0.5) * spacing
+        corners = [(x, y - half, 0.0), (x, y + half, 0.0),
+                   (x, y + half, road_surfaces.FENCE_HEIGHT_M),
+                   (x, y - half, road_surfaces.FENCE_HEIGHT_M)]
+        _fill_polygon(image, spec, corners, _haze_colour(
+            colour, float(np.hypot(x - spec.camera_offset_m, y)), light, spec))
+
+
 def draw_vehicle(image, spec, light, vehicle):
     """Draw one vehicle: far wheels, the visible faces of its body, near wheels.
 
@@ -2033,6 +2240,8 @@ def render_scene(spec):
     _add_haze(image, haze, light.horizon_bgr.astype(np.float32))
     if spec.pole_distance_m is not None:
         draw_pole(image, spec, light)
+    if spec.fence_post_spacing_m:
+        draw_fence(image, spec, light, stretch)
     # Far to near, so nearer vehicles cover farther ones.
     for vehicle in sorted(vehicles, key=lambda v: -v.y_m):
         draw_vehicle(image, spec, light, vehicle)

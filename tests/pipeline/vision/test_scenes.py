@@ -250,7 +250,10 @@ def test_render_day_without_onset_has_no_ripples():
 @pytest.mark.parametrize("change", [
     {"ripple_contrast": 1.5}, {"overcast": -0.1}, {"jpeg_quality": 0},
     {"camera_pitch_deg": 0.0}, {"ripple_wavelength_m": 0.05},
-    {"ripple_stretch_m": (10.0, 5.0)},
+    {"ripple_stretch_m": (10.0, 5.0)}, {"surface_material": "lava"},
+    {"puddle_cover": 1.0}, {"road_marking": "dots"}, {"rumble_strips": "painted"},
+    {"plough_ridge_spacing_m": 0.0}, {"fence_post_spacing_m": -0.2},
+    {"tree_shadow_cover": 1.2},
 ])
 def test_spec_rejects_invalid_values(change):
     """Out-of-range spec fields raise ValueError."""
@@ -305,3 +308,68 @@ def test_camera_caches_ignore_per_frame_fields_and_are_read_only():
     assert not any(array.flags.writeable for array in arrays)
     with pytest.raises(ValueError):
         surface.height_m[0, 0] = 1.0
+
+
+#: A small frame of the plain snowy road, without pole or tracks, lit from low in the
+#: south-west (the fence, on the right of an eastward road, then throws shadows).
+PLAIN = scenes.SceneSpec(image_width_px=320, image_height_px=240, pole_distance_m=None,
+                         tire_track_count=0, hour=15.0, day_of_year=30, overcast=0.0,
+                         jpeg_quality=None)
+
+
+@pytest.mark.parametrize("change", [
+    {"surface_material": "gravel"}, {"surface_material": "dirt"},
+    {"surface_material": "asphalt"}, {"surface_material": "brick"},
+    {"surface_material": "setts"}, {"surface_material": "slabs"},
+    {"puddle_cover": 0.2}, {"road_marking": "zebra"}, {"road_marking": "bars"},
+    {"rumble_strips": "milled", "surface_material": "asphalt"},
+    {"rumble_strips": "raised", "surface_material": "asphalt"},
+    {"plough_ridge_spacing_m": 0.8}, {"fence_post_spacing_m": 0.3},
+    {"tree_shadow_cover": 0.3},
+], ids=lambda change: "-".join(f"{v}" for v in change.values()))
+def test_each_surface_and_pattern_changes_the_road_deterministically(change):
+    """Every surface, pattern and shadow changes the road in the frame, the same way
+    each time, and leaves the plain road's cached surface as it was."""
+    plain, truth = scenes.render_scene(PLAIN)
+    spec = dataclasses.replace(PLAIN, **change)
+    first, _ = scenes.render_scene(spec)
+    _clear_camera_caches()
+    again, _ = scenes.render_scene(spec)
+    assert first.tobytes() == again.tobytes()
+    difference = np.abs(road_pixels(first, truth).astype(int) - road_pixels(plain, truth))
+    assert difference.mean() > 2.0
+    assert scenes.render_scene(PLAIN)[0].tobytes() == plain.tobytes()
+
+
+@pytest.mark.parametrize("material", ["gravel", "dirt", "brick"])
+def test_bare_roads_are_darker_than_snow_and_not_grey(material):
+    """Gravel, dirt and brick are darker than road snow and warmer than grey (R > B)."""
+    snow, truth = scenes.render_scene(PLAIN)
+    bare, _ = scenes.render_scene(dataclasses.replace(PLAIN, surface_material=material))
+    mask = np.zeros(bare.shape[:2], np.uint8)
+    cv2.fillPoly(mask, [np.round(truth.road_polygon).astype(np.int32)], 1)
+    blue, _, red = (bare[..., k][mask == 1].mean() for k in range(3))
+    assert red > blue
+    assert road_pixels(bare, truth).mean() < 0.8 * road_pixels(snow, truth).mean()
+
+
+def test_puddles_darken_the_road():
+    """Standing water is darker than the road around it."""
+    dry, truth = scenes.render_scene(dataclasses.replace(PLAIN, surface_material="dirt"))
+    wet, _ = scenes.render_scene(dataclasses.replace(PLAIN, surface_material="dirt",
+                                                     puddle_cover=0.3))
+    assert road_pixels(wet, truth).mean() < 0.9 * road_pixels(dry, truth).mean()
+
+
+def test_fence_shadows_need_the_sun_on_the_fences_side():
+    """The fence shades the road with the sun in the south-west (its side), not with
+    the sun in the north-west (the far side) or under an overcast sky."""
+    def darkening(**light):
+        plain, truth = scenes.render_scene(dataclasses.replace(PLAIN, **light))
+        fenced, _ = scenes.render_scene(dataclasses.replace(PLAIN, fence_post_spacing_m=0.3,
+                                                            **light))
+        return float(road_pixels(plain, truth).mean() - road_pixels(fenced, truth).mean())
+    assert darkening() > 2.0
+    # A road running west puts the afternoon sun on the fence's far side.
+    assert abs(darkening(road_bearing_deg=270.0)) < 0.5
+    assert abs(darkening(overcast=1.0)) < 0.5
