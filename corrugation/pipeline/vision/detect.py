@@ -62,11 +62,15 @@ ROAD_BAND_M = (0.2, 1.5)
 SUB_BAND_OVERLAP = 1.3
 #: Size (columns across, rows along) of the uncalibrated road view [px].
 UNCALIBRATED_VIEW_PX = (192, 256)
-#: The default road region must be at least this tall in the frame [px]: the
-#: shortest wave of the near-half window's band is 1/25 of that window, about 1/50
-#: of the region, so it then spans at least 2 frame rows (a frame at least 222 px
-#: tall).
-UNCALIBRATED_MIN_ROWS_PX = 100
+#: The default road region must be at least this tall in the frame [px]: 80 rows
+#: (a frame at least 179 px tall, so a 250 x 188 thumbnail is read) still hold the
+#: near-half window's 3 waves of the longest band wavelength at 13 frame rows each.
+UNCALIBRATED_MIN_ROWS_PX = 80
+#: Shortest wave an uncalibrated window's band reaches, in frame rows [px]: below
+#: 2.5 rows a wave is not resolved (Nyquist: 2), so in a small frame, where the view
+#: enlarges the rows, the band starts at this many frame rows instead of at 1/50
+#: of the window.
+MIN_FRAME_WAVELENGTH_PX = 2.5
 #: Uncalibrated analysis windows as (start, end) fractions of the road view's length,
 #: from the near end: the near half, the middle and the whole view.
 UNCALIBRATED_WINDOWS = ((0.0, 0.5), (0.25, 0.75), (0.0, 1.0))
@@ -451,12 +455,18 @@ def _uncalibrated_windows(gray):
     view = cv2.warpPerspective(gray.astype(np.float32), view_to_image, (n_cols, n_rows),
                                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                borderMode=cv2.BORDER_REPLICATE)
+    # View rows per frame row, on average over the region.
+    enlargement = n_rows / rows
     windows = []
     for start, end in UNCALIBRATED_WINDOWS:
         first, last = round(start * n_rows), round(end * n_rows)
         corners = [(0, first), (n_cols - 1, first), (n_cols - 1, last - 1), (0, last - 1)]
+        shortest = MIN_FRAME_WAVELENGTH_PX * enlargement
+        default = max(feat.MIN_WAVELENGTH_PX, feat.BAND_FRACTION_OF_LENGTH[0] * (last - first))
+        band = ({} if shortest <= default else
+                {"band_px": (shortest, feat.BAND_FRACTION_OF_LENGTH[1] * (last - first))})
         windows.append({
-            "image": view[first:last], "mask": None, "band": {},
+            "image": view[first:last], "mask": None, "band": band,
             "frame_px_per_view_px": _along_gain(view_to_image, 0.5 * (n_cols - 1),
                                                 0.5 * (first + last - 1)),
             "outline": _map(view_to_image, corners)})

@@ -16,8 +16,16 @@ a change of exposure multiplies the snow's brightness, so the division removes a
 brightness gradient, a vehicle's shadow and a uniform brightness scale (all features
 are invariant to it), and the blur is too wide to contain the ripples themselves.
 What the division cannot remove is the hard edge of a shadow: a single one has no
-narrow spectral peak and does not repeat, so the spectral and autocorrelation
-features below reject it.
+narrow spectral peak and does not repeat, but the hard shadows of trees over much
+of the road, puddles and paint spread enough energy to drown a ripple train's
+peak. So pixels far darker (:data:`DARK_OUTLIER`: shadows, water) or brighter
+(:data:`BRIGHT_OUTLIER`: paint, glare, sunlit snowbank) than the illumination
+around them, which carry no ripple shading, are left out as a mask leaves out the
+verge (grown by a few pixels, so their edges go too), and the region is flattened
+again on the rest; a few passes (:data:`OUTLIER_PASSES`), since the illumination
+estimated without them shows the next ones, as long as :data:`MIN_KEPT_SHARE` of
+the region is left. Ripple shading is within about +-15 % of the mean (the table
+below: contrasts of 0.02-0.2), a shadow 40-70 % below it.
 
 The along-road spectrum
 -----------------------
@@ -69,6 +77,24 @@ road) instead of cancelling it. From that spectrum ``P(f)`` [px^2, f in cycles/p
     the independent ones). Ripples cross the whole road, so most strips see them
     even when each sees them faintly; a chance peak of the mean spectrum is in few
     (about 6 % of the strips of random texture).
+``crest_coherence``
+    Whether neighbouring strips see the same crests: the magnitude of the sum of
+    the normalised cross products of adjacent strips' spectra at the peak,
+    ``|sum S_i S*_{i+1}| / sum |S_i S_{i+1}|``. A crest crossing the road keeps its
+    phase from strip to strip (a slanted one steps it by the same amount, which the
+    sum keeps), so ripples give 0.95-1, bent or broken crests 0.6-0.99; strips of
+    random texture, gravel or grass have unrelated phases and give about 0.4-0.7
+    (at the noise level of the 20-40 strips). It does not tell ripples from other
+    rigid transverse patterns (bars, rumble strips), which are coherent too.
+``train_extent``
+    Share of the window's length (its middle 80 %, sampled at
+    :data:`EXTENT_SAMPLES` points) over which the dominant wave's envelope stands
+    at least :data:`EXTENT_LEVEL` of its highest: the strips' spectra within
+    :data:`EXTENT_HALF_BAND` independent bins of the peak are turned back into the
+    wave's local amplitude along the road (a demodulation, by a small matrix
+    product), summed over the strips and divided by the Hann taper. Washboard
+    covers the stretch it forms on (0.8-1); a group of rumble strips or painted
+    bars, a single crossing or a chance peak of texture covers a part (0.3-0.6).
 ``ripple_contrast``
     Amplitude of the dominant wave in relative brightness [-] (0.05: crests 5 %
     brighter, troughs 5 % darker than the mean): from the energy in the window
@@ -186,6 +212,31 @@ DOMINANT_CONE_DEG = 15.0
 MAIN_LOBE_BINS = 2.0
 #: Relative spread of the k-th harmonic window (k x this x f0 on each side).
 HARMONIC_SPREAD = 0.05
+#: Outliers of the flattened region left out of the analysis (module docstring,
+#: "Preprocessing"): darker than the illumination by this share [-] (tree and pole
+#: shadows under sun are 40-70 % darker, ripple troughs at most about 15 %) ...
+DARK_OUTLIER = 0.25
+#: ... or brighter by this share [-] (white paint on asphalt: several times; ripple
+#: crests at most about 15 %, sunlit snowbanks 20-30 % above the road's snow).
+BRIGHT_OUTLIER = 0.5
+#: The outliers are found on the flattened region blurred by this much [px].
+#: Passes of leaving outliers out and flattening again [-].
+OUTLIER_PASSES = 3
+#: Outliers are left out only when they are at least this share of the region [-]
+#: (scattered pixels beyond the limits are grain or noise) ...
+MIN_OUTLIER_SHARE = 0.01
+#: ... and only while at least this share of the region remains [-].
+MIN_KEPT_SHARE = 0.4
+#: Outliers are grown by this square [px] so that their soft edges go as well.
+OUTLIER_GROWTH_PX = 5
+#: Train extent: independent spectral bins kept on each side of the peak [-] (the
+#: envelope then resolves a tenth of the window), samples along the window [-],
+#: the share of the highest envelope that counts as standing [-], and the share of
+#: the window left out at each end, where the Hann taper leaves no signal [-].
+EXTENT_HALF_BAND = 5
+EXTENT_SAMPLES = 32
+EXTENT_LEVEL = 0.25
+EXTENT_MARGIN = 0.1
 #: Ratio of successive ring radii when whitening the 2-D spectrum.
 RING_RATIO = 1.1
 
@@ -249,8 +300,11 @@ def ripple_features(gray, *, pixel_size_m=None, band_m=(0.2, 1.5), band_px=None,
         ``band_energy``, ``peak_to_background``, ``wavelength_px`` [px],
         ``wavelength_m`` [m] or None, ``autocorrelation``, ``orientation_ratio``,
         ``cross_periodicity``, ``harmonicity``, ``strip_agreement``,
-        ``ripple_contrast``, ``ripple_count``, ``wave_angle_deg`` [deg], ``band_px`` (the band used [px]) and ``length_px`` (the region's
-        length along the road [px]); see the module docstring.
+        ``crest_coherence``, ``train_extent``, ``ripple_contrast``,
+        ``ripple_count``, ``wave_angle_deg`` [deg], ``band_px`` (the band used
+        [px]), ``length_px`` (the region's length along the road [px]) and
+        ``kept_share`` (the share of the region's pixels left after the outliers
+        [-]); see the module docstring.
 
     Raises
     ------
@@ -260,9 +314,13 @@ def ripple_features(gray, *, pixel_size_m=None, band_m=(0.2, 1.5), band_px=None,
     image, weight = _region(gray, mask, travel_axis)
     n_rows, n_cols = image.shape
     lam_lo, lam_hi = _band(n_rows, pixel_size_m, band_m, band_px)
-    flat = _flatten(image, weight, FLATTEN_SIGMA_PER_WAVELENGTH * lam_hi)
+    region = weight
+    sigma = FLATTEN_SIGMA_PER_WAVELENGTH * lam_hi
+    plain = _flatten(image, region, sigma)
+    flat, weight = _without_outliers(image, region, plain, sigma)
 
-    along = _along_road(flat, weight, lam_lo, lam_hi)
+    along = _along_road(flat, weight, lam_lo, lam_hi,
+                        plain=None if weight is region else (plain, region))
     plane = _plane(flat, weight, lam_lo, lam_hi)
     wavelength = along["wavelength_px"]
     return {
@@ -275,11 +333,14 @@ def ripple_features(gray, *, pixel_size_m=None, band_m=(0.2, 1.5), band_px=None,
         "cross_periodicity": plane["cross_periodicity"],
         "harmonicity": along["harmonicity"],
         "strip_agreement": along["strip_agreement"],
+        "crest_coherence": along["crest_coherence"],
+        "train_extent": along["train_extent"],
         "ripple_contrast": along["ripple_contrast"],
         "ripple_count": n_rows / wavelength,
         "wave_angle_deg": plane["wave_angle_deg"],
         "band_px": (lam_lo, lam_hi),
         "length_px": n_rows,
+        "kept_share": float(weight.sum()) / float(region.sum()),
     }
 
 
@@ -412,8 +473,41 @@ def _flatten(image, weight, sigma):
     return (image / np.maximum(illumination, max(floor, 1e-12)) - 1.0) * weight
 
 
-def _along_road(flat, weight, lam_lo, lam_hi):
-    """Features of the strip profiles' mean power spectrum (see the module docstring)."""
+def _without_outliers(image, weight, flat, sigma):
+    """The region flattened without its outliers (module docstring, "Preprocessing").
+
+    ``flat`` is :func:`_flatten` of ``image`` with ``weight``. Returns the flattened
+    region and the weights used: ``weight`` itself when nothing is left out.
+    """
+    region = float(weight.sum())
+    for _ in range(OUTLIER_PASSES):
+        outliers = ((flat < -DARK_OUTLIER) | (flat > BRIGHT_OUTLIER)) & (weight > 0)
+        # A few scattered pixels are grain or noise, not a shadow or paint.
+        if np.count_nonzero(outliers) < MIN_OUTLIER_SHARE * region:
+            break
+        grown = cv2.dilate(outliers.view(np.uint8), _growth_kernel()) > 0
+        kept = weight * ~grown
+        if float(kept.sum()) < MIN_KEPT_SHARE * region:
+            break
+        weight = kept.astype(np.float32)
+        flat = _flatten(image, weight, sigma)
+    return flat, weight
+
+
+@functools.lru_cache(maxsize=1)
+def _growth_kernel():
+    """The square that grows outliers (:data:`OUTLIER_GROWTH_PX`), uint8, read-only."""
+    kernel = np.ones((OUTLIER_GROWTH_PX, OUTLIER_GROWTH_PX), np.uint8)
+    kernel.flags.writeable = False
+    return kernel
+
+
+def _strip_spectra(flat, weight, lam_lo):
+    """The strips' profile spectra along the road (module docstring).
+
+    Returns the strips' Hann-windowed, zero-padded spectra (strips x bins), their
+    mean power (weighted by the strips' coverage), the coverage and the FFT length.
+    """
     n_rows, n_cols = flat.shape
     strip = min(n_cols, max(1, round(lam_lo)))
     n_strips = n_cols // strip
@@ -424,11 +518,21 @@ def _along_road(flat, weight, lam_lo, lam_hi):
     profiles -= profiles.sum(axis=0) / np.maximum(covered.sum(axis=0), 1)
     profiles *= covered
     strip_weight = covered.mean(axis=0)
-
-    window = _hann(n_rows)
     nfft = 1 << math.ceil(math.log2(PADDING_FACTOR * n_rows))
-    spectra = scipy.fft.rfft(profiles.T * window, n=nfft, axis=1)
+    spectra = scipy.fft.rfft(profiles.T * _hann(n_rows), n=nfft, axis=1)
     power = (spectra.real ** 2 + spectra.imag ** 2).T @ strip_weight / strip_weight.sum()
+    return spectra, power, strip_weight, nfft
+
+
+def _along_road(flat, weight, lam_lo, lam_hi, plain=None):
+    """Features of the strip profiles' mean power spectrum (see the module docstring).
+
+    ``plain`` is the region flattened with its outliers (None: the same as
+    ``flat``): the ripple contrast is read on it.
+    """
+    n_rows = flat.shape[0]
+    spectra, power, strip_weight, nfft = _strip_spectra(flat, weight, lam_lo)
+    window = _hann(n_rows)
     freqs = np.fft.rfftfreq(nfft)
     lobe = MAIN_LOBE_BINS / n_rows
 
@@ -449,13 +553,17 @@ def _along_road(flat, weight, lam_lo, lam_hi):
 
     background = _octave_background(power, freqs, k0, lobe, 1)
 
-    def window_energy(k):
+    def window_energy(k, spectrum=power):
         half_width = lobe + k * HARMONIC_SPREAD * f0
         lo = np.searchsorted(freqs, k * f0 - half_width, side="left")
         hi = np.searchsorted(freqs, k * f0 + half_width, side="right")
-        return float(power[lo:hi].sum()), half_width
+        return float(spectrum[lo:hi].sum()), half_width
 
     fundamental, _ = window_energy(1)
+    # The contrast is the wave's amplitude in the region as it is: leaving out the
+    # troughs of strong ripples as outliers would understate it.
+    plain_fundamental = (fundamental if plain is None else
+                         window_energy(1, _strip_spectra(*plain, lam_lo)[1])[0])
     harmonics = 0.0
     for k in (2, 3):
         energy, half_width = window_energy(k)
@@ -479,16 +587,19 @@ def _along_road(flat, weight, lam_lo, lam_hi):
     # spectrum is in few strips.
     around = _octave_bins(freqs, k0, lobe, PADDING_FACTOR)
     used_strips = strip_weight > 0
-    agreement = 0.0
+    agreement = coherence = extent = 0.0
     if around.size and used_strips.any():
         strip_power = spectra[:, np.append(around, k0)][used_strips]
         strip_power = strip_power.real ** 2 + strip_power.imag ** 2
         strip_background = np.median(strip_power[:, :-1], axis=1)
         agreement = float(np.mean(strip_power[:, -1] >= STRIP_PEAK_RATIO * strip_background))
+        coherence = _crest_coherence(spectra[used_strips, k0])
+        extent = _train_extent(spectra[used_strips], k0, n_rows, nfft)
 
     # Parseval: a sinusoid of amplitude A under the window puts A^2 nfft sum(w^2) / 4
     # into the one-sided spectrum around its frequency.
-    contrast = math.sqrt(4.0 * fundamental / (nfft * float(np.sum(window.astype(float) ** 2))))
+    contrast = math.sqrt(4.0 * plain_fundamental
+                         / (nfft * float(np.sum(window.astype(float) ** 2))))
 
     total = float(power[1:].sum())
     return {
@@ -498,8 +609,48 @@ def _along_road(flat, weight, lam_lo, lam_hi):
         "band_energy": float(power[in_band].sum()) / total if total > 0 else 0.0,
         "peak_to_background": float(power[k0]) / background if background > 0 else 0.0,
         "harmonicity": harmonics / fundamental if fundamental > 0 else 0.0,
+        "crest_coherence": coherence,
+        "train_extent": extent,
         "autocorrelation": float(acf[near].max()),
     }
+
+
+def _crest_coherence(at_peak):
+    """Phase agreement of neighbouring strips at the peak (module docstring), [0, 1]."""
+    if at_peak.size < 2:
+        return 0.0
+    cross = at_peak[1:] * np.conj(at_peak[:-1])
+    norm = float(np.abs(cross).sum())
+    return float(abs(cross.sum())) / norm if norm > 0 else 0.0
+
+
+def _train_extent(spectra, k0, n_rows, nfft):
+    """Share of the window over which the dominant wave stands (module docstring).
+
+    ``spectra`` are the used strips' zero-padded spectra; every ``nfft // n_rows``-th
+    bin is an independent one, so the bins kept around ``k0`` are that far apart.
+    """
+    step = max(1, nfft // n_rows)
+    bins = k0 + step * np.arange(-EXTENT_HALF_BAND, EXTENT_HALF_BAND + 1)
+    bins = bins[(bins >= 0) & (bins < spectra.shape[1])]
+    basis, taper = _extent_basis(n_rows, nfft, tuple(int(k - k0) for k in bins))
+    # The local wave in each strip (its common phase factor at k0 dropped: only the
+    # magnitude is read), its power summed over the strips, the window's taper out.
+    local = spectra[:, bins] @ basis
+    envelope = (local.real ** 2 + local.imag ** 2).sum(axis=0) / taper
+    highest = float(envelope.max())
+    return float(np.mean(envelope >= EXTENT_LEVEL * highest)) if highest > 0 else 0.0
+
+
+@functools.lru_cache(maxsize=64)
+def _extent_basis(n_rows, nfft, offsets):
+    """The demodulation matrix (bins x samples) and the Hann taper^2 at the samples."""
+    t = np.linspace(EXTENT_MARGIN, 1 - EXTENT_MARGIN, EXTENT_SAMPLES) * (n_rows - 1)
+    basis = np.exp(2j * np.pi * np.outer(offsets, t) / nfft)
+    taper = np.interp(t, np.arange(n_rows), np.hanning(n_rows)) ** 2
+    for array in (basis, taper):
+        array.flags.writeable = False
+    return basis, taper
 
 
 @functools.lru_cache(maxsize=32)

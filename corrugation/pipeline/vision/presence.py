@@ -22,7 +22,9 @@ The model file (``corrugation/data/models/ripple-presence-v*.json``) holds
 transforms), per mode the standardisation (``mean``, ``scale``), ``coef``,
 ``intercept`` and ``threshold``, the training ``metrics`` (cross-validated), and
 ``recipe``: how the training frames were made (renderer spec ranges, counts, seeds),
-so the file can be rebuilt bit for bit with the same library versions.
+so the file can be rebuilt bit for bit with the same library versions. A file's
+features may be any of :data:`MODEL_FEATURES` (a model is scored on its own): a site
+model fitted before ``crest_coherence`` and ``train_extent`` existed still loads.
 """
 
 import dataclasses
@@ -45,11 +47,16 @@ MODES = ("calibrated", "uncalibrated")
 #: veto, see features.py) and constrains its weight. Left out: ``ripple_count``, which
 #: would tie presence to the training wavelengths, and ``band_energy``, which depends
 #: on the band's width and the view's pixel size (on the held-out split the model
-#: without it has a higher ROC AUC, 0.935 against 0.926).
+#: without it has a higher ROC AUC, 0.935 against 0.926). ``crest_coherence`` and
+#: ``train_extent`` came with the scene families (docs/DETECTOR.md): with them the
+#: lowest held-out family AUC rose from 0.80 to 0.90 (uncalibrated) and from 0.86
+#: to 0.91 (calibrated).
 MODEL_FEATURES = {
     "peak_to_background": ("log10", -1.0, 5.0, 1),
     "autocorrelation": ("identity", -1.0, 1.0, 1),
     "strip_agreement": ("identity", 0.0, 1.0, 1),
+    "crest_coherence": ("identity", 0.0, 1.0, 1),
+    "train_extent": ("identity", 0.0, 1.0, 1),
     "orientation_ratio": ("log10", -3.0, 3.0, 1),
     "cross_periodicity": ("log10", 0.0, 5.0, -1),
     "harmonicity": ("identity", 0.0, 3.0, -1),
@@ -58,10 +65,14 @@ MODEL_FEATURES = {
 DEFAULT_THRESHOLD = 0.5
 
 
-def feature_vector(features):
-    """The transformed features (:data:`MODEL_FEATURES`) of one window, as float64."""
+def feature_vector(features, spec=None):
+    """The transformed features of one window, as float64.
+
+    ``spec`` is a model's features (name -> (transform, low, high, sign)); default
+    :data:`MODEL_FEATURES`.
+    """
     values = []
-    for name, (transform, low, high, _) in MODEL_FEATURES.items():
+    for name, (transform, low, high, _) in (MODEL_FEATURES if spec is None else spec).items():
         value = float(features[name])
         if transform == "log10":
             value = math.log10(value) if value > 0 else low
@@ -77,10 +88,11 @@ class PresenceModel:
     modes: dict
     version: str
     metadata: dict
+    features: dict = dataclasses.field(default_factory=lambda: dict(MODEL_FEATURES))
 
     def score(self, features, mode):
         """Probability [0, 1] that a window with these features shows ripples."""
-        return probability(self._mode(mode), feature_vector(features))
+        return probability(self._mode(mode), feature_vector(features, self.features))
 
     def threshold(self, mode):
         """Lowest score taken as ripples in this mode."""
@@ -95,7 +107,7 @@ class PresenceModel:
     def to_json(self):
         """The model file's content (a dict)."""
         return {"format": FORMAT, "version": self.version, **self.metadata,
-                "features": {name: list(spec) for name, spec in MODEL_FEATURES.items()},
+                "features": {name: list(spec) for name, spec in self.features.items()},
                 "modes": {mode: {key: (value.tolist() if isinstance(value, np.ndarray)
                                        else value)
                                  for key, value in params.items()}
@@ -127,12 +139,17 @@ def load_model(path):
         raise ValueError(f"{path}: not a readable model file: {exc}") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ValueError(f"{path}: not a {FORMAT} model file")
-    names = list(data.get("features", {}))
-    if names != list(MODEL_FEATURES):
+    spec = data.get("features", {})
+    names = list(spec) if isinstance(spec, dict) else []
+    if not names or any(name not in MODEL_FEATURES for name in names):
         raise ValueError(f"{path}: model features {names} differ from this version's"
                          f" {list(MODEL_FEATURES)}: retrain with corrugation train-detector")
+    try:
+        spec = {name: _feature_spec(spec[name]) for name in names}
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: model features are malformed: {exc}") from None
     modes = {}
-    n = len(MODEL_FEATURES)
+    n = len(names)
     for mode, params in data.get("modes", {}).items():
         try:
             parsed = {"mean": np.array(params["mean"], float),
@@ -152,7 +169,16 @@ def load_model(path):
         raise ValueError(f"{path}: the model lacks the mode(s) {', '.join(missing)}")
     metadata = {key: data[key] for key in ("created", "metrics", "recipe") if key in data}
     return PresenceModel(modes=modes, version=str(data.get("version", "?")),
-                         metadata=metadata)
+                         metadata=metadata, features=spec)
+
+
+def _feature_spec(entry):
+    """A model file's (transform, low, high, sign) of one feature, checked."""
+    transform, low, high, sign = entry
+    if transform not in ("log10", "identity") or sign not in (-1, 0, 1) or not (
+            math.isfinite(low) and math.isfinite(high) and low < high):
+        raise ValueError(f"bad feature entry {entry!r}")
+    return (transform, float(low), float(high), int(sign))
 
 
 def save_model(model, path):

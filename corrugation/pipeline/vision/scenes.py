@@ -177,6 +177,16 @@ RIPPLE_EDGE_TAPER_M = 0.4
 #: Crest height varies across the road by this fraction [-] over this scale [m].
 RIPPLE_ACROSS_VARIATION = 0.25
 RIPPLE_ACROSS_SCALE_M = 2.0
+#: Irregular washboard at ripple_irregularity 1: extra phase wander along the road
+#: [rad] over a length scale [m] (the crest spacing varies by about a fifth), crests
+#: bent across the road by up to this phase [rad] over this scale [m], and broken:
+#: the crest height falls by up to this share [-] in patches of this size [m].
+IRREGULAR_WANDER_RAD = 1.5
+IRREGULAR_WANDER_SCALE_M = 2.5
+CREST_BEND_RAD = 1.5
+CREST_BEND_SCALE_M = 2.0
+CREST_BREAK_DEPTH = 0.8
+CREST_BREAK_SCALE_M = 1.5
 
 # --- Light ----------------------------------------------------------------------------
 #: The toll gate (``data/sites/sapporo-tollgate.toml``) and Japan Standard Time.
@@ -384,6 +394,11 @@ class SceneSpec:
         shows in the frame depends on the light as well.
     ripple_phase_rad : float
         Phase of the crest profile at y = 0 [rad].
+    ripple_irregularity : float
+        How far the washboard departs from a regular train [-], 0 to 1: the crest
+        spacing wanders, crests bend across the road and break into patches
+        (:data:`IRREGULAR_WANDER_RAD`, :data:`CREST_BEND_RAD`,
+        :data:`CREST_BREAK_DEPTH`); 0 is the regular train.
     ripple_stretch_m : tuple of float or None
         (start, end) along the road of the rippled stretch [m]; None: all the road.
     hour : float
@@ -453,6 +468,7 @@ class SceneSpec:
     ripple_wavelength_m: float | None = None
     ripple_contrast: float = 0.6
     ripple_phase_rad: float = 0.0
+    ripple_irregularity: float = 0.0
     ripple_stretch_m: tuple[float, float] | None = None
     hour: float = 14.0
     day_of_year: int = DEFAULT_DAY_OF_YEAR
@@ -490,6 +506,7 @@ class SceneSpec:
              or self.ripple_wavelength_m >= MIN_RIPPLE_WAVELENGTH_M,
              f"ripple_wavelength_m (0, None or >= {MIN_RIPPLE_WAVELENGTH_M} m)"),
             (0 <= self.ripple_contrast <= 1, "ripple_contrast"),
+            (0 <= self.ripple_irregularity <= 1, "ripple_irregularity"),
             (self.ripple_stretch_m is None
              or self.ripple_stretch_m[0] < self.ripple_stretch_m[1],
              "ripple_stretch_m"),
@@ -1094,6 +1111,48 @@ def ripple_factors(spec, x_m, y_m, rng):
         trough_rows=(1 - profile / (1 + RIPPLE_SKEW))[:, 0])
 
 
+def irregular_ripples(spec, x_m, y_m, regular, rng):
+    """Relief and albedo factor of irregular washboard, texel by texel.
+
+    The regular train's envelope (``regular``: its tapers along and across the
+    road, and its amplitude and darkening) is kept; the phase gains a wander along
+    the road and a bend across it, and the envelope breaks into patches, each
+    scaled by ``ripple_irregularity``.
+
+    Parameters
+    ----------
+    spec : SceneSpec
+        Uses the ripple fields.
+    x_m, y_m : numpy.ndarray
+        Texel x (1xC) and y (Rx1) coordinates [m].
+    regular : _Ripples
+        :func:`ripple_factors` of the spec.
+    rng : numpy.random.Generator
+        Source of the irregularity.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        RxC float32 ripple height [m] and albedo factor [-].
+    """
+    irregularity = np.float32(spec.ripple_irregularity)
+    rows, columns = y_m.shape[0], x_m.shape[1]
+    wavenumber = np.float32(2 * math.pi / spec.ripple_wavelength_m)
+    wander = irregularity * IRREGULAR_WANDER_RAD * fractal_noise(
+        rng, (rows, 1), TEXTURE_PX_PER_M, ((IRREGULAR_WANDER_SCALE_M, 1.0),))
+    bend = irregularity * CREST_BEND_RAD * fractal_noise(
+        rng, (rows, columns), TEXTURE_PX_PER_M, ((CREST_BEND_SCALE_M, 1.0),))
+    breaks = road_surfaces.patches(rng, (rows, columns), TEXTURE_PX_PER_M, 0.5,
+                                   ((CREST_BREAK_SCALE_M, 1.0),), 1.0, fractal_noise)
+    phase = wavenumber * y_m + np.float32(spec.ripple_phase_rad) + wander + bend
+    profile = np.sin(phase) + RIPPLE_SKEW * np.sin(2 * phase)
+    envelope = (regular.along[:, None] * regular.across[None, :]
+                * (1 - irregularity * CREST_BREAK_DEPTH * breaks))
+    relief = regular.amplitude_m * envelope * profile
+    darkening = 1 - regular.darkening * envelope * (1 - profile / (1 + RIPPLE_SKEW))
+    return relief.astype(np.float32), darkening.astype(np.float32)
+
+
 def marking_paint(spec, x_m, y_m, rng):
     """Where the lane markings' paint shows through the snow.
 
@@ -1255,7 +1314,7 @@ def _fence_x_m(spec):
 
 def _fence_picket_share(spec):
     """Picket width over spacing of the spec's fence [-], fixed by the scene's seed."""
-    return float(_sub_stream(spec, SUB_STREAM_CANOPY + 1).uniform(
+    return float(_sub_stream(spec, SUB_STREAM_FENCE).uniform(
         *road_surfaces.FENCE_PICKET_SHARE))
 
 
@@ -1396,9 +1455,8 @@ def _snow_surface(spec, stretch):
     if painted is not None:
         if spec.surface_material == "snow":
             # Snow lies on the paint in patches, as on the lane markings.
-            cover = fractal_noise(np.random.default_rng(
-                (spec.snow_texture_seed, STREAM_TEXTURE, 12)), shape, TEXTURE_PX_PER_M,
-                PAINT_WEAR_OCTAVES)
+            cover = fractal_noise(_sub_stream(spec, SUB_STREAM_PAINT_COVER), shape,
+                                  TEXTURE_PX_PER_M, PAINT_WEAR_OCTAVES)
             painted *= cover > np.quantile(cover[::16, ::16], PAINT_SNOW_COVER)
         paint = painted if paint is None else np.maximum(paint, painted)
     return _Surface(
@@ -1412,7 +1470,8 @@ def _snow_surface(spec, stretch):
 #: Streams of the fixed scene's optional surface parts (with STREAM_TEXTURE and the
 #: snow texture seed), apart from the snow's own so that adding one leaves the rest.
 (SUB_STREAM_MATERIAL, SUB_STREAM_VERGE, SUB_STREAM_PUDDLES, SUB_STREAM_MARKING,
- SUB_STREAM_RUMBLE, SUB_STREAM_RIDGES, SUB_STREAM_CANOPY) = range(5, 12)
+ SUB_STREAM_RUMBLE, SUB_STREAM_RIDGES, SUB_STREAM_CANOPY, SUB_STREAM_FENCE,
+ SUB_STREAM_PAINT_COVER, SUB_STREAM_IRREGULAR) = range(5, 15)
 
 
 def _sub_stream(spec, sub_stream):
@@ -1502,20 +1561,30 @@ def road_texture(spec, stretch, light, vehicles):
     shape = surface.shape
     height = surface.height_m
     ripples = _NO_RIPPLES
+    albedo = surface.albedo
     if spec.ripple_wavelength_m and spec.ripple_contrast > 0:
         # Own stream: ripples on or off leave the rest of the surface unchanged.
         ripples = ripple_factors(spec, surface.x_m, surface.y_m, np.random.default_rng(
             (spec.snow_texture_seed, STREAM_TEXTURE, 1)))
         height = np.empty(shape, np.float32)
-        _add_ripples(surface.height_m, ripples.along, ripples.across, ripples.profile,
-                     ripples.amplitude_m, height)
+        if spec.ripple_irregularity > 0:
+            # Not a product of row and column factors: the fields are formed here
+            # and the kernel lights them as a surface without ripples.
+            relief, darkening = irregular_ripples(spec, surface.x_m, surface.y_m, ripples,
+                                                  _sub_stream(spec, SUB_STREAM_IRREGULAR))
+            height = surface.height_m + relief
+            albedo = surface.albedo * darkening
+            ripples = _NO_RIPPLES
+        else:
+            _add_ripples(surface.height_m, ripples.along, ripples.across, ripples.profile,
+                         ripples.amplitude_m, height)
     shadow, occlusion = shadow_masks(spec, stretch, light, vehicles, shape)
     if spec.fence_post_spacing_m:
         shadow = np.maximum(shadow, _fence_shadow(spec, light, surface))
     paint = _NO_FIELD if surface.paint is None else surface.paint
     colour = np.empty(shape + (3,), np.float32)
     _light_texels(
-        height, surface.albedo, ripples.along, ripples.across, ripples.darkening,
+        height, albedo, ripples.along, ripples.across, ripples.darkening,
         ripples.trough_rows, paint, _PAINT_ALBEDO_BGR, shadow, surface.x_m[0],
         *bank_shadow_bounds(light, surface.edges_m),
         _NO_FIELD if occlusion is None else occlusion,

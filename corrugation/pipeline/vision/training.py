@@ -101,6 +101,11 @@ FAMILIES = {
         "rippled_share": 0.5, "share": 0.05,
         "about": "a photo from the road's edge: 1.5-2.5 m high, 3-4.5 m off its centre,"
                  " turned towards it"},
+    "irregular": {
+        "factors": ("ripple_irregularity",),
+        "changes": {"ripple_irregularity": (0.4, 1.0), "ripple_wavelength_m": _ANY_WAVELENGTH},
+        "rippled_share": 0.5, "share": 0.07,
+        "about": "washboard as found: crest spacing wandering, crests bent and broken"},
     "gravel": {
         "factors": ("surface_material",),
         "changes": {"surface_material": ["gravel"], **_BARE,

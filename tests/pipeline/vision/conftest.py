@@ -10,12 +10,12 @@ def _fake_features(rippled, rng):
     """A feature dict drawn around ripple-like or smooth-like values."""
     if rippled:
         p2b, acf, orient = 10 ** rng.uniform(1.5, 3), rng.uniform(0.5, 0.95), 10 ** rng.uniform(0, 1)
-        agreement = rng.uniform(0.6, 1.0)
+        agreement, coherence, extent = rng.uniform(0.6, 1.0), rng.uniform(0.85, 1.0), rng.uniform(0.7, 1.0)
     else:
         p2b, acf, orient = 10 ** rng.uniform(0, 1.0), rng.uniform(-0.1, 0.3), 10 ** rng.uniform(-1, 0.2)
-        agreement = rng.uniform(0.0, 0.4)
+        agreement, coherence, extent = rng.uniform(0.0, 0.4), rng.uniform(0.3, 0.8), rng.uniform(0.2, 0.7)
     return {"peak_to_background": p2b, "autocorrelation": acf, "orientation_ratio": orient,
-            "strip_agreement": agreement,
+            "strip_agreement": agreement, "crest_coherence": coherence, "train_extent": extent,
             "cross_periodicity": 10 ** rng.uniform(0.8, 1.5), "harmonicity": rng.uniform(0, 0.5),
             "band_energy": rng.uniform(0.3, 0.9)}
 

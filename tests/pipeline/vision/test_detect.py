@@ -7,7 +7,8 @@ import cv2
 import numpy as np
 import pytest
 
-from corrugation.pipeline.vision import detect, presence, scenes, training
+from corrugation.pipeline.vision import detect, frame_qc, presence, scenes, training
+from corrugation.pipeline.vision import features as feat
 
 #: The default camera at 1280 x 960 in the afternoon light, with tyre tracks and a pole.
 BASE = scenes.SceneSpec(hour=16.0, seed=3)
@@ -162,3 +163,27 @@ def test_a_frame_too_small_for_the_default_region_is_not_analysed():
     assert result["frame_ok"] is False
     assert result["reason"].startswith("road not analysable: the default road region")
     assert result["ripple_present"] is None
+
+
+@pytest.mark.parametrize("size", [(250, 188), (320, 240)])
+def test_a_thumbnail_is_analysed_with_a_band_it_resolves(size):
+    """A 250 or 320 px wide frame is read, and its windows' band starts at the
+    shortest wave its rows resolve (2.5 frame rows), not at 1/50 of the view."""
+    thumb = cv2.resize(render(0.5)[0], size, interpolation=cv2.INTER_AREA)
+    result = detect.analyze_frame(thumb)
+    assert result["frame_ok"] and result["ripple_score"] is not None
+    gray = detect.working_grey(thumb)
+    rows = (frame_qc.DEFAULT_ROAD_POLYGON[2][1] - frame_qc.DEFAULT_ROAD_POLYGON[0][1]) * (
+        gray.shape[0] - 1)
+    view_rows = detect.UNCALIBRATED_VIEW_PX[1]
+    for window in detect.road_windows(gray):
+        shortest = window["band"]["band_px"][0]
+        assert shortest == pytest.approx(
+            detect.MIN_FRAME_WAVELENGTH_PX * view_rows / rows, rel=1e-6)
+        assert shortest > feat.MIN_WAVELENGTH_PX
+
+
+def test_larger_frames_keep_the_default_band():
+    """At 640 px and more the rows resolve the default band: no band is imposed."""
+    gray = detect.working_grey(render(0.5)[0])
+    assert all(window["band"] == {} for window in detect.road_windows(gray))

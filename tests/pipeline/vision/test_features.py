@@ -191,11 +191,13 @@ def test_real_textures_are_not_ripples(shared_data, name, rotate):
 
 
 def test_brick_rotated_is_ripple_like_but_vetoed(shared_data):
-    """Brick turned so its long joints cross the road: crest-like, but harmonics and joints veto."""
+    """Brick turned so its long joints cross the road: crest-like, but its dark joints
+    are outliers left out, what remains has no periodic peak, and harmonics veto."""
     features = ripple_features(texture(shared_data, "brick", rotate=True))
     assert features["orientation_ratio"] > 2.0
     assert features["harmonicity"] > 1.0
-    assert features["cross_periodicity"] > 40.0
+    assert features["kept_share"] < 0.8
+    assert features["peak_to_background"] < 5.0
 
 
 def test_features_are_invariant_to_a_uniform_brightness_scale():
@@ -259,3 +261,56 @@ def test_colour_and_tiny_regions_are_refused():
         ripple_features(np.zeros((100, 100, 3), np.uint8))
     with pytest.raises(ValueError, match="smaller"):
         ripple_features(ripples(40)[:20])
+
+
+def partial_train(first_row, rows, wavelength_px=40, seed=0):
+    """Snow with ripples only over rows first_row to first_row + rows (a group of bars)."""
+    rng = np.random.default_rng(seed)
+    y = np.arange(ROWS, dtype=np.float32)[:, None]
+    inside = (y >= first_row) & (y < first_row + rows)
+    bands = 14.0 * np.sin(2 * np.pi * y / wavelength_px) * inside
+    return to_uint8((150.0 + bands + snow(rng)) * lighting())
+
+
+@pytest.mark.parametrize("wavelength_px", [24, 40, 96])
+def test_crests_across_the_road_are_coherent_from_strip_to_strip(wavelength_px):
+    """Ripples keep their phase from strip to strip; snow texture does not."""
+    assert ripple_features(ripples(wavelength_px))["crest_coherence"] > 0.95
+    for seed in range(3):
+        assert ripple_features(plain_snow(seed))["crest_coherence"] < 0.8
+
+
+@pytest.mark.parametrize("slant_deg", [10.0, 20.0])
+def test_slanted_crests_stay_coherent(slant_deg):
+    """A slanted crest steps its phase evenly from strip to strip: still coherent."""
+    assert ripple_features(ripples(40, slant_deg=slant_deg))["crest_coherence"] > 0.9
+
+
+def test_train_extent_is_the_share_of_the_road_the_waves_cover():
+    """A full ripple field stands over the whole window; a group of bars over part."""
+    assert ripple_features(ripples(40))["train_extent"] > 0.9
+    group = ripple_features(partial_train(200, 100))
+    assert group["wavelength_px"] == pytest.approx(40, rel=0.05)
+    assert 0.2 < group["train_extent"] < 0.5
+
+
+def test_hard_shadows_are_left_out_and_the_ripples_still_read():
+    """Dark blotches over a third of the road are outliers: left out, the ripples
+    under them still give a narrow peak in most strips."""
+    rng = np.random.default_rng(5)
+    blotches = cv2.GaussianBlur(rng.normal(0, 1, (ROWS, COLS)).astype(np.float32), (0, 0), 25)
+    shade = np.where(blotches > np.quantile(blotches, 0.67), 0.4, 1.0)
+    image = ripples(40).astype(np.float32) * shade
+    features = ripple_features(to_uint8(image))
+    assert 0.4 < features["kept_share"] < 0.8
+    assert features["wavelength_px"] == pytest.approx(40, rel=0.05)
+    assert features["strip_agreement"] > 0.8
+    assert features["peak_to_background"] > 30
+
+
+def test_scattered_bright_or_dark_pixels_are_not_outliers():
+    """Grain beyond the outlier limits on under 1 % of the pixels leaves the region whole."""
+    image = ripples(40).astype(np.float32)
+    speckles = np.random.default_rng(6).random((ROWS, COLS)) < 0.004
+    image[speckles] = 255.0
+    assert ripple_features(to_uint8(image))["kept_share"] == 1.0

@@ -81,3 +81,59 @@ def test_leave_one_family_out_fits_without_the_family(fake_features):
         for mode in presence.MODES:
             assert results[family][mode] == expected[mode]
             assert results[family][mode]["roc_auc"] > 0.9
+
+
+@pytest.fixture(scope="module")
+def rendered_families():
+    """Rendered frames of three families: training windows (320 x 240) and evaluation
+    frames (960 x 720, other seeds)."""
+    from corrugation.pipeline.vision import training
+    size = (320, 240)
+    drawn = [(family, spec) for family, count in (("core", 10), ("gravel", 10), ("rumble", 4))
+             for spec in training.scene_specs(family, count, 0, image_size_px=(960, 720))]
+    # Training frames from the training split's streams, evaluation ones from others.
+    everything = training.draw_scenes("train", 200, 0, image_size_px=size)
+    train_drawn = [(f, s) for family, count in (("core", 8), ("gravel", 8), ("rumble", 4))
+                   for f, s in [d for d in everything if d[0] == family][:count]]
+    train = training.labelled_windows([s for _, s in train_drawn], workers=2,
+                                      families=[f for f, _ in train_drawn])
+    measured = training.labelled_windows([s for _, s in drawn], workers=2, paving=False,
+                                         families=[f for f, _ in drawn])
+    evaluation = {}
+    for frame in measured["frames"]:
+        evaluation.setdefault(frame["family"], []).append(frame)
+    return train, evaluation
+
+
+def test_held_out_families_are_scored_without_their_own_windows(rendered_families):
+    """On rendered frames, each family's model leaves out exactly that family's
+    training windows, and every family gets its metrics in both modes (the
+    look-alike family its AUC against the core's ripples)."""
+    train, evaluation = rendered_families
+    results = heldout.leave_one_family_out(train, evaluation)
+    for family in evaluation:
+        for mode in presence.MODES:
+            left = results[family]["windows_left_out"][mode]
+            assert left == train["groups"][mode].count(family) > 0
+            assert results[family][mode]["frames"] == len(evaluation[family])
+    assert results["rumble"]["calibrated"]["auc_basis"] == "reference"
+    assert results["core"]["uncalibrated"]["auc_basis"] == "family"
+
+
+def test_the_shipped_model_ranks_rendered_ripples_first(rendered_families):
+    """The shipped model ranks held-out rendered ripples on snow and gravel above
+    their smooth frames, and the core's ripples above rumble strips (calibrated);
+    uncalibrated, waves from 0.4 m (the view of a 960 px frame does not resolve the
+    shortest ones, docs/DETECTOR.md)."""
+    _, evaluation = rendered_families
+    model = presence.default_model()
+    results = heldout.model_family_metrics(model, evaluation)
+    for family in ("core", "gravel"):
+        assert results[family]["calibrated"]["roc_auc"] >= 0.9, family
+        resolved = [frame for frame in evaluation[family]
+                    if not frame["ripple_present"] or frame["ripple_wavelength_m"] >= 0.4]
+        scores = heldout.frame_scores(model, resolved, "uncalibrated")
+        metrics = heldout.family_metrics([f["ripple_present"] for f in resolved], scores,
+                                         model.threshold("uncalibrated"))
+        assert metrics["rippled"] >= 3 and metrics["roc_auc"] >= 0.9, family
+    assert results["rumble"]["calibrated"]["roc_auc"] >= 0.9

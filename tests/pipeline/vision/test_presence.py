@@ -11,12 +11,23 @@ from corrugation.pipeline.vision import presence
 def test_shipped_model_loads_with_both_modes_and_signed_weights():
     """The shipped file is a valid model whose weights obey the features' signs."""
     model = presence.default_model()
+    assert model.features == presence.MODEL_FEATURES
     signs = np.array([spec[3] for spec in presence.MODEL_FEATURES.values()])
     for mode in presence.MODES:
         coef = model.modes[mode]["coef"]
         assert np.all(coef * signs >= 0)
         assert 0 < model.threshold(mode) < 1
     assert model.metadata["recipe"]["split"] == "train"
+
+
+def test_shipped_model_is_the_second_version_trained_on_every_family():
+    """The shipped default is 2.0.0, fitted on frames of every scene family."""
+    from corrugation.pipeline.vision import training
+    model = presence.default_model()
+    assert model.version == "2.0.0"
+    families = model.metadata["recipe"]["ranges"]["families"]
+    assert set(families) == set(training.FAMILIES)
+    assert all(family["frames"] > 0 for family in families.values())
 
 
 def test_save_and_load_round_trip(tmp_path, fitted_model, fake_features):
@@ -59,3 +70,26 @@ def test_infinite_ratios_are_clipped(fake_features):
     features["orientation_ratio"] = float("inf")
     vector = presence.feature_vector(features)
     assert np.all(np.isfinite(vector))
+
+
+def test_a_model_of_fewer_features_still_loads_and_scores_on_them(tmp_path, fitted_model,
+                                                                   fake_features):
+    """A model file written before features were added (a first-version site model)
+    loads and scores with its own features only."""
+    data = fitted_model.to_json()
+    keep = [i for i, name in enumerate(data["features"])
+            if name not in ("crest_coherence", "train_extent")]
+    names = [name for i, name in enumerate(data["features"]) if i in keep]
+    data["features"] = {name: data["features"][name] for name in names}
+    for params in data["modes"].values():
+        for key in ("mean", "scale", "coef"):
+            params[key] = [params[key][i] for i in keep]
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps(data))
+    old = presence.load_model(path)
+    assert list(old.features) == names
+    features = fake_features(True, np.random.default_rng(4))
+    expected = presence.probability(old.modes["calibrated"],
+                                    presence.feature_vector(features, old.features))
+    assert old.score(features, "calibrated") == expected
+    assert presence.feature_vector(features, old.features).size == len(names)

@@ -253,7 +253,7 @@ def test_render_day_without_onset_has_no_ripples():
     {"ripple_stretch_m": (10.0, 5.0)}, {"surface_material": "lava"},
     {"puddle_cover": 1.0}, {"road_marking": "dots"}, {"rumble_strips": "painted"},
     {"plough_ridge_spacing_m": 0.0}, {"fence_post_spacing_m": -0.2},
-    {"tree_shadow_cover": 1.2},
+    {"tree_shadow_cover": 1.2}, {"ripple_irregularity": 1.5},
 ])
 def test_spec_rejects_invalid_values(change):
     """Out-of-range spec fields raise ValueError."""
@@ -336,8 +336,10 @@ def test_each_surface_and_pattern_changes_the_road_deterministically(change):
     _clear_camera_caches()
     again, _ = scenes.render_scene(spec)
     assert first.tobytes() == again.tobytes()
+    # A crossing or a fence's shadow covers a part of the road: at least a tenth of
+    # its pixels change by more than sensor noise.
     difference = np.abs(road_pixels(first, truth).astype(int) - road_pixels(plain, truth))
-    assert difference.mean() > 2.0
+    assert np.mean(difference > 5) > 0.1
     assert scenes.render_scene(PLAIN)[0].tobytes() == plain.tobytes()
 
 
@@ -373,3 +375,14 @@ def test_fence_shadows_need_the_sun_on_the_fences_side():
     # A road running west puts the afternoon sun on the fence's far side.
     assert abs(darkening(road_bearing_deg=270.0)) < 0.5
     assert abs(darkening(overcast=1.0)) < 0.5
+
+
+def test_irregular_ripples_keep_their_wavelength_but_lose_regularity():
+    """Irregular washboard still peaks near its wavelength along the road, with a
+    broader, lower peak than the regular train's; irregularity 0 is the regular one."""
+    regular = dataclasses.replace(PLAIN, ripple_wavelength_m=0.5, hour=16.0)
+    irregular = dataclasses.replace(regular, ripple_irregularity=1.0)
+    assert spectral_peak_m(along_profile(irregular)) == pytest.approx(0.5, rel=0.15)
+    assert prominence(along_profile(irregular), 0.5) < prominence(along_profile(regular), 0.5)
+    same = dataclasses.replace(regular, ripple_irregularity=0.0)
+    assert render(same)[0].tobytes() == render(regular)[0].tobytes()
