@@ -48,9 +48,8 @@ MODES = ("calibrated", "uncalibrated")
 #: would tie presence to the training wavelengths, and ``band_energy``, which depends
 #: on the band's width and the view's pixel size (on the held-out split the model
 #: without it has a higher ROC AUC, 0.935 against 0.926). ``crest_coherence`` and
-#: ``train_extent`` came with the scene families (docs/DETECTOR.md): with them the
-#: lowest held-out family AUC rose from 0.80 to 0.90 (uncalibrated) and from 0.86
-#: to 0.91 (calibrated).
+#: ``train_extent`` came with the scene families: docs/DETECTOR.md has the held-out
+#: family metrics of the model with them (2.0.0) beside the first model's.
 MODEL_FEATURES = {
     "peak_to_background": ("log10", -1.0, 5.0, 1),
     "autocorrelation": ("identity", -1.0, 1.0, 1),

@@ -22,10 +22,15 @@ Why each pattern is here, and how the detector is meant to tell it from ripples
   road: the orientation ratio vetoes them, as it does tyre tracks;
 * **transverse bars and rumble strips**: rigid, regular bars or grooves *across* the
   road, in the corrugation band: the hardest negatives, ripples in all but their
-  shape. They have sharp edges (energy far above the fundamental's harmonics 2-3:
-  ``edge_sharpness``), a few bars only in a group (``train_extent``: the share of the
-  window over which the wave stands), and paint on asphalt is far more contrasted
-  than shaded snow; the default model must score them low;
+  shape, and a true hard negative the default model must score low. What tells them
+  apart: white paint on asphalt and the shaded wall of a groove are far brighter or
+  darker than the road around them, so the detector leaves them out as outliers
+  (:mod:`features`, "Preprocessing") and little periodic is left; a group has a few
+  bars only (``train_extent``: the share of the window over which the wave
+  stands); their edges are sharp (``harmonicity``). Not yet enough: the shipped
+  model (trained on them) ranks rumble strips below the core's ripples (ROC AUC
+  0.96 calibrated, 0.91 by a model fitted without them) but still flags 90 % of
+  the calibrated frames that pass QC (docs/DETECTOR.md);
 * **plough ridges**: windrows the blade leaves *along* the road, periodic across it:
   vetoed by the orientation ratio;
 * **fence shadows**: a picket fence beside the road throws thin regular shadows

@@ -404,7 +404,7 @@ def labelled_windows(specs, *, workers=None, progress=None, paving=True, paving_
         per window of a frame that passed QC (calibrated windows of a rippled frame
         only when its wavelength lies in the window's sub-band); ``groups``: mode ->
         the family of each of those windows (``"paving-flat"`` for
-        :func:`paving_windows`; None without ``families``); ``frames``: per frame a
+        :func:`paving_windows`, None for frames given no family); ``frames``: per frame a
         dict with ``spec`` (the SceneSpec), ``family``, ``ripple_present``,
         ``ripple_wavelength_m`` and, per mode, ``qc_ok`` and the window features.
     """
