@@ -604,6 +604,7 @@ def test_train_detector_site_registers_a_model_that_ripples_then_uses(capsys, ho
     import daykit
 
     from corrugation.pipeline import paths, store
+    from corrugation.pipeline.vision import presence
     folder = tmp_path / "frames"
     folder.mkdir()
     daykit.render_days(folder, "gate-north")
@@ -639,8 +640,9 @@ def test_train_detector_site_registers_a_model_that_ripples_then_uses(capsys, ho
         summary = json.loads(out)
         return summary["model_source"], summary["model_version"], summary["model_file"]
 
+    shipped = presence.default_model().version
     expected = (("site", "sapporo-tollgate-gate-north-v1", str(model_file)) if beats
-                else ("default", "1.0.0", None))
+                else ("default", shipped, None))
     assert ripples_model() == expected
     # The choice follows the registered AUCs: one that beats the default is used,
     # one that does not is not.
@@ -649,9 +651,10 @@ def test_train_detector_site_registers_a_model_that_ripples_then_uses(capsys, ho
             con.execute("UPDATE detector_model_results SET cv_roc_auc = ?", [new_cv])
         assert ripples_model() == (
             ("site", "sapporo-tollgate-gate-north-v1", str(model_file)) if used
-            else ("default", "1.0.0", None))
+            else ("default", shipped, None))
     code, out, _ = ripples(capsys, "--date", "2026-01-14")
-    assert re.search(r"^  model +1\.0\.0 \(the shipped default model\)$", out, re.M)
+    assert re.search(rf"^  model +{re.escape(shipped)} \(the shipped default model\)$", out,
+                     re.M)
     assert re.search(r"^  why +no sustained presence", out, re.M)
 
     for argv, message in ((["--out", "x.json"], "--out does not go with --site"),

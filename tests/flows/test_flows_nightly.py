@@ -87,7 +87,8 @@ def test_the_night_uses_a_cameras_registered_model_and_says_so(flows, night_home
 
     from corrugation.pipeline import sites, store
     from corrugation.pipeline.ingest import load
-    from corrugation.pipeline.vision import site_models
+    from corrugation.pipeline.vision import presence, site_models
+    shipped = presence.default_model().version
     site = sites.get_site(night_home, SITE)
     db = paths.database_path(None, night_home)
     days = (datetime.date(2026, 1, 10), datetime.date(2026, 1, 11))
@@ -112,15 +113,15 @@ def test_the_night_uses_a_cameras_registered_model_and_says_so(flows, night_home
                                "ripple_timeline WHERE local_date = ? ORDER BY 1",
                                [NIGHT]).fetchall()
     assert used == [("gate-north", "sapporo-tollgate-gate-north-v1", row["file"]),
-                    ("gate-south", "1.0.0", None)]
+                    ("gate-south", shipped, None)]
     assert versions == [("gate-north", "sapporo-tollgate-gate-north-v1"),
-                        ("gate-south", "1.0.0")]
+                        ("gate-south", shipped)]
     html = (night_home / "reports" / SITE / f"{NIGHT}.html").read_text()
     cameras = html[html.index('id="cameras"'):html.index('id="conditions"')]
     assert ("camera model sapporo-tollgate-gate-north-v1, trained on the site&#39;s own "
             "frames: cross-validated ROC AUC 0.97 against the default&#39;s 0.81 on 8 "
             "labelled frames") in cameras
-    assert "the shipped default model 1.0.0" in cameras
+    assert f"the shipped default model {shipped}" in cameras
     markdown = (night_home / "reports" / SITE / f"{NIGHT}.md").read_text()
     assert "- gate-north: " in markdown and "camera model sapporo-tollgate-gate-north-v1" \
         in markdown
