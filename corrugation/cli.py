@@ -1287,6 +1287,7 @@ def cmd_label(args):
 
     from corrugation.pipeline import label_page, store
     from corrugation.pipeline import sites as site_configs
+    from corrugation.pipeline.ingest import records
 
     home, db = _paths(args)
     site = site_configs.get_site(home, args.site)
@@ -1297,9 +1298,8 @@ def cmd_label(args):
         raise UserError("give --date or --start and --end, not both")
     if bool(args.start) != bool(args.end):
         raise UserError("--start and --end go together")
-    if args.start and args.start > args.end:
-        raise UserError(f"--start {args.start.isoformat()} is after --end "
-                        f"{args.end.isoformat()}")
+    if args.start:
+        records.check_period(args.start, args.end, ("--start", "--end"), UserError)
     if not 0 < args.port < 65536:
         raise UserError(f"--port {args.port}: give 1 to 65535")
     if not db.is_file():
@@ -1363,11 +1363,10 @@ OUTLOOK_JSON_KEYS = ("source", "issued_at", "forecast_hours", "observed_hours")
 def cmd_conditions(args):
     from corrugation.pipeline import conditions
     from corrugation.pipeline import sites as site_configs
+    from corrugation.pipeline.ingest import records
     home, db = _paths(args)
     site = site_configs.get_site(home, args.site)
-    if args.start > args.end:
-        raise UserError(f"--start {args.start.isoformat()} is after --end "
-                        f"{args.end.isoformat()}")
+    records.check_period(args.start, args.end, ("--start", "--end"), UserError)
     results = conditions.evaluate_site(db, site, args.start, args.end)
     if args.json:
         _json([{key: r[key] for key in CONDITIONS_JSON_KEYS} for r in results])
@@ -1390,11 +1389,11 @@ def cmd_calibrate_conditions(args):
 
     from corrugation.pipeline import conditions_calibration as calibration
     from corrugation.pipeline import sites as site_configs
+    from corrugation.pipeline.ingest import records
     home, db = _paths(args)
     site = site_configs.get_site(home, args.site)
-    if args.start and args.end and args.start > args.end:
-        raise UserError(f"--start {args.start.isoformat()} is after --end "
-                        f"{args.end.isoformat()}")
+    if args.start and args.end:
+        records.check_period(args.start, args.end, ("--start", "--end"), UserError)
     labels = calibration.read_labels_csv(args.labels, site.id) if args.labels else None
     report, days = calibration.calibrate_site(db, site, args.start, args.end, labels)
     out = pathlib.Path(args.out) if args.out else home / "calibration" / f"{site.id}-conditions"
@@ -1620,16 +1619,13 @@ def _train_site_detector(args):
     return 0
 
 
-#: Spellings of a label in a --labels CSV.
-_LABELS = {"1": True, "true": True, "yes": True, "y": True,
-           "0": False, "false": False, "no": False, "n": False}
-
-
 def _labelled_photos(args):
     """(path, label, calibration) rows of a --labels CSV (path,ripple_present[,camera])."""
     import csv
 
     from corrugation.pipeline import inputs
+    from corrugation.pipeline.conditions_calibration import (FALSE_WORDS, TRUE_WORDS,
+                                                             parse_ripples)
 
     labels_path = inputs.regular_file(args.labels, max_bytes=inputs.MAX_LABELS_BYTES,
                                       label=f"--labels {args.labels}")
@@ -1649,10 +1645,11 @@ def _labelled_photos(args):
     calibrations = {}
     photos = []
     for line, row in enumerate(rows, start=2):
-        label = _LABELS.get((row["ripple_present"] or "").strip().lower())
+        label = parse_ripples(row["ripple_present"] or "")
         if label is None:
             raise UserError(f"--labels {labels_path}, line {line}: ripple_present"
-                            f" {row['ripple_present']!r} is not true/false, yes/no or 1/0")
+                            f" {row['ripple_present']!r} is not one of "
+                            f"{', '.join(TRUE_WORDS + FALSE_WORDS)}")
         camera = (row.get("camera") or "").strip()
         if camera and camera not in calibrations:
             calibrations[camera] = _camera_calibration(

@@ -35,3 +35,10 @@ def one_line(text):
     """``text`` on one line, runs of whitespace (line breaks included) as one space:
     DuckDB's and TOML's messages span several lines."""
     return " ".join(text.split())
+
+
+def exception_line(exc):
+    """The first line of an exception's message, or its type's name when it has
+    none: what a one-line error quotes of a library's (DuckDB's, Pillow's) message."""
+    text = str(exc).strip()
+    return text.splitlines()[0].strip() if text else type(exc).__name__

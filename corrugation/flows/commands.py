@@ -22,6 +22,7 @@ from corrugation.errors import UserError
 from corrugation.flows import prefect_environment, stopping
 from corrugation.pipeline import nightly as night
 from corrugation.pipeline import paths, sites
+from corrugation.pipeline.ingest import records
 
 #: The nightly schedule served by default: 02:00 in each site's own time zone.
 DEFAULT_CRON = "0 2 * * *"
@@ -225,9 +226,7 @@ def _print_night(summary):
 @_stoppable
 def cmd_backfill(args):
     home, db = paths.locations(args.home, args.db)
-    if args.start > args.end:
-        raise UserError(f"--start {args.start.isoformat()} is after --end "
-                        f"{args.end.isoformat()}")
+    records.check_period(args.start, args.end, ("--start", "--end"), UserError)
     nights = (args.end - args.start).days + 1
     if args.max_nights is not None:
         errors.check_budget("--start..--end", nights, args.max_nights, "nights",

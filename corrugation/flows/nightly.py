@@ -53,6 +53,7 @@ from corrugation import errors
 from corrugation.flows import stopping
 from corrugation.pipeline import nightly as night
 from corrugation.pipeline import inputs, paths, sites
+from corrugation.pipeline.ingest import records
 from corrugation.pipeline.store import StoreBusy, StoreError
 
 #: Retries of a task that may fail transiently (a locked database, a file being
@@ -160,7 +161,7 @@ def _night(site_id, date, home, db, reports, force, in_process):
             missing.append(f"run log: the night's start not logged ({exc})")
         try:
             stopping.check()
-            folders = night.drop_folders(home, site, _drop_config(site))
+            folders = night.drop_folders(home, site)
             _ingest_all(home, db, site, day, folders, missing)
             triggered = _conditions(db, site, day, missing)
             stopping.check()
@@ -194,16 +195,6 @@ def _stopped(db, site, day, summary, stop):
     except StoreError:  # the row begin_night wrote says not complete as well
         pass
     return summary
-
-
-def _drop_config(site):
-    """The site file's ``[drop]`` table (empty when it has none)."""
-    import tomllib
-    try:
-        with open(site.path, "rb") as handle:
-            return tomllib.load(handle).get("drop", {})
-    except (OSError, tomllib.TOMLDecodeError):
-        return {}
 
 
 def _ingest_all(home, db, site, day, folders, missing):
@@ -342,8 +333,7 @@ def backfill(site_id: str, start: str, end: str, home: str | None = None,
 def _backfill(site_id, start, end, home, db, reports, force, dask_address):
     """The body of :func:`backfill`, with the stop handlers in place."""
     first, last = datetime.date.fromisoformat(start), datetime.date.fromisoformat(end)
-    if first > last:
-        raise ValueError(f"start {start} is after end {end}")
+    records.check_period(first, last)
     days = [first + datetime.timedelta(days=i) for i in range((last - first).days + 1)]
     night_flow = (nightly if dask_address is None
                   else nightly.with_options(task_runner=dask_runner(dask_address)))

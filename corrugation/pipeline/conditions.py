@@ -78,7 +78,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from corrugation.pipeline import store
+from corrugation.pipeline import qc, store
+from corrugation.pipeline.ingest import records
 
 PASS, FAIL, UNKNOWN = "pass", "fail", "unknown"
 SEVERITIES = ("none", "watch", "warning")
@@ -142,13 +143,6 @@ def _run_status(statuses, min_hours):
     return UNKNOWN
 
 
-def _flagged(flags, element):
-    """Whether a QC flag list marks this element (or the whole row)."""
-    if flags is None or (isinstance(flags, float) and math.isnan(flags)):
-        return False
-    return any(":" not in f or f.endswith(":" + element) for f in flags)
-
-
 def clean_values(frame, elements):
     """Copy of ``frame`` with values QC-flagged for their element set to NaN.
 
@@ -172,7 +166,7 @@ def clean_values(frame, elements):
     for element in elements:
         if element not in frame:
             continue
-        mask = (np.array([_flagged(f, element) for f in frame["qc_flags"]], dtype=bool)
+        mask = (np.array([qc.flagged(f, element) for f in frame["qc_flags"]], dtype=bool)
                 & frame[element].notna().to_numpy())
         ignored += int(mask.sum())
         frame.loc[mask, element] = np.nan
@@ -265,7 +259,8 @@ def hourly_grid(weather, timezone, dates):
         columns; hours without a row have NaN values.
     """
     observed = pd.to_datetime(weather["observed_at"], utc=True)
-    first = min([min(dates)] + list(local_dates(observed, timezone)))
+    first = min([min(dates)]
+                + list(records.hour_ending_local_dates(observed, timezone).dt.date))
     last = max(dates)
     start = pd.Timestamp(first).tz_localize(timezone) + HOUR
     end = (pd.Timestamp(last) + pd.Timedelta(days=1)).tz_localize(timezone)
@@ -274,14 +269,8 @@ def hourly_grid(weather, timezone, dates):
     values = weather.assign(observed_at=observed.dt.ceil("h"))
     values = values.drop_duplicates("observed_at").set_index("observed_at")
     grid = values.reindex(index)[list(ELEMENTS)].astype(float)
-    grid["local_date"] = local_dates(pd.Series(index, index=index), timezone).to_numpy()
+    grid["local_date"] = records.hour_ending_local_dates(index, timezone).dt.date.to_numpy()
     return grid
-
-
-def local_dates(instants, timezone):
-    """Local date of the hour ending at each instant (JMA's day, 01:00-24:00)."""
-    shifted = pd.Series(instants) - pd.Timedelta(microseconds=1)
-    return shifted.dt.tz_convert(timezone).dt.date
 
 
 def traffic_by_hour_end(traffic):
@@ -522,7 +511,8 @@ def evaluate_daily(daily, traffic, thresholds, timezone, dates):
     decline_days = max(1, math.ceil(thresholds["snow_decline_window_hours"] / HOURS_PER_DAY))
     before = lagged(grid["snow_depth_cm"], range(1, decline_days + 1))
     vehicles_all = traffic_by_hour_end(traffic)
-    traffic_dates = np.asarray(local_dates(pd.Series(vehicles_all.index), timezone))
+    traffic_dates = np.asarray(
+        records.hour_ending_local_dates(vehicles_all.index, timezone).dt.date)
     min_hours = int(thresholds["min_trigger_hours"])
     low, high = thresholds["air_temp_min_c"], thresholds["air_temp_max_c"]
     minimum = thresholds["snow_depth_min_cm"]
@@ -632,8 +622,8 @@ def evaluate(hourly, daily, traffic, thresholds, timezone, start, end):
     hourly_dates = set()
     if hourly is not None and len(hourly):
         have = hourly[hourly[list(ELEMENTS)].notna().any(axis=1)]
-        hourly_dates = set(local_dates(pd.to_datetime(have["observed_at"], utc=True),
-                                        timezone))
+        hourly_dates = set(records.hour_ending_local_dates(
+            pd.to_datetime(have["observed_at"], utc=True), timezone).dt.date)
     daily_dates = set()
     if daily is not None and len(daily):
         daily_dates = set(pd.to_datetime(daily["local_date"]).dt.date)
@@ -721,8 +711,7 @@ def evaluate_site(db_path, site, start, end):
     store.StoreError
         No history database.
     """
-    if start > end:
-        raise ValueError(f"start {start.isoformat()} is after end {end.isoformat()}")
+    records.check_period(start, end)
     thresholds = site.thresholds
     with store.reader(db_path) as con:
         hourly, daily, traffic = read_inputs(con, site.id, start, end,

@@ -72,6 +72,7 @@ import tomlkit
 from sklearn import metrics, model_selection, tree
 
 from corrugation.pipeline import conditions, inputs, sites, store
+from corrugation.pipeline.ingest import records
 from corrugation.pipeline.ingest.records import year_outside
 from corrugation.pipeline.vision import timeline
 
@@ -90,8 +91,10 @@ FEATURES = tuple(FEATURE_THRESHOLDS)
 THRESHOLD_COUNTS = ("hours_in_temp_band", "hours_at_traffic_onset")
 #: Decimals of a proposed threshold.
 PROPOSAL_DECIMALS = 1
-TRUE_WORDS = ("1", "true", "yes")
-FALSE_WORDS = ("0", "false", "no")
+#: The one grammar of a yes/no label in a CSV (a day's ``ripples`` here, a photo's
+#: ``ripple_present`` in ``train-detector --labels``), any case.
+TRUE_WORDS = ("1", "true", "yes", "y")
+FALSE_WORDS = ("0", "false", "no", "n")
 
 
 class CalibrationError(ValueError):
@@ -180,7 +183,8 @@ def daily_record_aggregates(daily, traffic, thresholds, timezone, dates):
         peak = np.where(np.isnan(before).all(axis=1), np.nan, np.nanmax(
             np.where(np.isnan(before), -np.inf, before), axis=1))
     vehicles = conditions.traffic_by_hour_end(traffic)
-    traffic_days = np.asarray(conditions.local_dates(pd.Series(vehicles.index), timezone))
+    traffic_days = np.asarray(
+        records.hour_ending_local_dates(vehicles.index, timezone).dt.date)
     onset = thresholds["traffic_onset_vehicles_per_h"]
     rows = [index.index(d) for d in dates]
     out = pd.DataFrame(index=pd.Index(list(dates), name="local_date"))
@@ -234,7 +238,8 @@ def daily_aggregates(hourly, daily, traffic, thresholds, timezone, results):
 
 
 def parse_ripples(text):
-    """A label cell as bool: 1/true/yes or 0/false/no (any case), else None."""
+    """A label cell as bool: one of :data:`TRUE_WORDS` or :data:`FALSE_WORDS` (any
+    case), else None."""
     word = text.strip().lower()
     return True if word in TRUE_WORDS else False if word in FALSE_WORDS else None
 
@@ -242,8 +247,8 @@ def parse_ripples(text):
 def read_labels_csv(path, site_id):
     """Labelled days from a CSV: ``date,ripples`` and optionally ``site``.
 
-    ``date`` is a local date ``YYYY-MM-DD``; ``ripples`` is 1/true/yes or
-    0/false/no (any case). With a ``site`` column only the rows of ``site_id`` are
+    ``date`` is a local date ``YYYY-MM-DD``; ``ripples`` is 1/true/yes/y or
+    0/false/no/n (any case, :func:`parse_ripples`). With a ``site`` column only the rows of ``site_id`` are
     used. A date given twice must have the same label.
 
     Parameters
@@ -785,9 +790,7 @@ def calibrate_site(db_path, site, start=None, end=None, labels=None, **model):
                 f"give --labels CSV")
         start = start or min(labels["local_date"])
         end = end or max(labels["local_date"])
-        if start > end:
-            raise CalibrationError(f"start {start.isoformat()} is after end "
-                                   f"{end.isoformat()}")
+        records.check_period(start, end, error=CalibrationError)
         labels = labels[(labels["local_date"] >= start) & (labels["local_date"] <= end)]
         if labels.empty:
             raise CalibrationError(f"no labelled day of site {site.id} from "

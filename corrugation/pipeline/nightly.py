@@ -71,7 +71,7 @@ class DropFolders:
     cameras: dict
 
 
-def drop_folders(home, site, config=None):
+def drop_folders(home, site):
     """The site's drop folders.
 
     Parameters
@@ -79,16 +79,14 @@ def drop_folders(home, site, config=None):
     home : pathlib.Path
         The data home.
     site : sites.Site
-        The site (its cameras).
-    config : dict, optional
-        The site file's ``[drop]`` table, if any.
+        The site (its cameras, and its file's ``[drop]`` table, ``Site.drop``).
 
     Returns
     -------
     DropFolders
     """
     home = pathlib.Path(home)
-    config = config or {}
+    config = site.drop
     base = home / "drop" / site.id
 
     def folder(value, default):

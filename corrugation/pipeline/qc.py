@@ -56,6 +56,26 @@ FAHRENHEIT_MEDIAN_C = 40.0
 FAHRENHEIT_WITH_SNOW_MEDIAN_C = 10.0
 
 
+def flagged(flags, element):
+    """Whether a row's QC flags mark the value of ``element``.
+
+    A flag naming that element (``"range:air_temp_c"``) or naming none
+    (``"duplicate_conflict"``, the whole row) marks it. The history's SQL macro
+    ``qc_flagged(flags, element)`` (``store``'s first migration) is the same rule;
+    ``tests/pipeline/test_qc.py`` holds the two equal.
+
+    Parameters
+    ----------
+    flags : sequence of str or None
+        The row's ``qc_flags``; None or NaN (a row read without flags) marks nothing.
+    element : str
+        The column of the value.
+    """
+    if flags is None or (isinstance(flags, float) and np.isnan(flags)):
+        return False
+    return any(":" not in f or f.endswith(":" + element) for f in flags)
+
+
 def apply_flags(frame, *found):
     """Append the flags of one or more checks to ``frame["qc_flags"]``.
 

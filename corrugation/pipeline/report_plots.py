@@ -20,6 +20,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from corrugation.pipeline import qc  # noqa: E402
+
 #: What the page says where a step has not produced its result.
 NOT_COMPUTED = "not computed"
 #: Fixed salt of the SVG element ids: without it matplotlib draws them at random.
@@ -64,11 +66,6 @@ def _figure(rows, height_per_row, width=9.0):
 def local_times(instants, zone):
     """UTC instants as naive local times: matplotlib's axis shows them as given."""
     return pd.DatetimeIndex(instants, tz="UTC").tz_convert(zone).tz_localize(None)
-
-
-def _flagged(flags, element):
-    """Whether a QC flag list marks ``element`` (as the ``qc_flagged`` macro)."""
-    return any(":" not in f or f.endswith(":" + element) for f in flags)
 
 
 def _no_data(ax, text):
@@ -118,7 +115,7 @@ def timeline_figure(data, site, day):
                 (depth_ax, "snow_depth_cm", "tab:blue", (t["snow_depth_min_cm"],)),
                 (temp_ax, "air_temp_c", "tab:red",
                  (t["air_temp_min_c"], t["air_temp_max_c"]))):
-            bad = np.array([_flagged(f, column) for f in weather["qc_flags"]], bool)
+            bad = np.array([qc.flagged(f, column) for f in weather["qc_flags"]], bool)
             values = weather[column].to_numpy(float)
             clean = np.where(bad, np.nan, values)
             ax.plot(at, clean, color=colour, lw=1.4, marker=".", ms=4)
@@ -154,7 +151,7 @@ def timeline_figure(data, site, day):
 
     if len(traffic):
         begins = local_times(traffic["hour_start"], zone)
-        bad = np.array([_flagged(f, "vehicles") for f in traffic["qc_flags"]], bool)
+        bad = np.array([qc.flagged(f, "vehicles") for f in traffic["qc_flags"]], bool)
         vehicles = traffic["vehicles"].to_numpy(float)
         traffic_ax.bar(begins[~bad] + hour / 2, vehicles[~bad], width=1 / 24,
                        color="0.55", alpha=0.8)

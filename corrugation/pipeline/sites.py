@@ -9,7 +9,11 @@ take precedence over a shipped site of the same id. Keys (see the shipped
 and ``longitude_deg``; ``[station] names`` (how weather sources name the site's
 station, used to route multi-station files); ``[[cameras]]`` with ``id`` and
 optionally ``[cameras.calibration]`` (below); ``[thresholds]`` (the conditions of
-the paper, with units in the key names); optional ``[columns.weather]`` (canonical
+the paper, with units in the key names; a key not among :data:`DEFAULT_THRESHOLDS`
+is refused with its name, so a misspelt one cannot be ignored in silence);
+optional ``[drop]`` (the night's drop folders, ``weather``, ``traffic`` and a
+``[drop.cameras]`` table of camera id = folder; see ``pipeline.nightly``);
+optional ``[columns.weather]`` (canonical
 name = source column) and ``[units.weather]`` (canonical name = source unit), which
 let the canonical weather reader take the site's own CSV layout (see
 ``ingest.canonical_weather``).
@@ -165,6 +169,8 @@ class Site:
     risk: dict = dataclasses.field(default_factory=dict)
     #: :data:`DEFAULT_RIPPLES` updated by the file's ``[ripples]``.
     ripples: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_RIPPLES))
+    #: The file's ``[drop]`` table as written (empty: the default drop folders).
+    drop: dict = dataclasses.field(default_factory=dict)
 
     @property
     def zone(self):
@@ -221,7 +227,7 @@ def parse_site(text, path):
         validate_timezone(data["timezone"])
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}")
-    thresholds = dict(DEFAULT_THRESHOLDS) | data.get("thresholds", {})
+    thresholds = dict(DEFAULT_THRESHOLDS) | _thresholds_table(path, data)
     cameras, calibrations = _cameras(path, data.get("cameras", []))
     fleet, snow, risk = _road_tables(path, data)
     return Site(
@@ -229,7 +235,64 @@ def parse_site(text, path):
         station_names=tuple(data.get("station", {}).get("names", ())),
         cameras=cameras, thresholds=thresholds, columns=data.get("columns", {}),
         units=data.get("units", {}), path=str(path), calibrations=calibrations,
-        fleet=fleet, snow=snow, risk=risk, ripples=_ripples_table(path, data))
+        fleet=fleet, snow=snow, risk=risk, ripples=_ripples_table(path, data),
+        drop=_drop_table(path, data, cameras))
+
+
+def refuse_unknown_keys(table, known, what, path=None):
+    """Refuse the keys of ``table`` not among ``known``, naming them and the keys.
+
+    Parameters
+    ----------
+    table : dict
+        What a file (or a caller) gave.
+    known : iterable of str
+        The keys there may be.
+    what : str
+        How one key is called in the message ("threshold", "risk key").
+    path : pathlib.Path, optional
+        The file, named first in the message.
+    """
+    unknown = sorted(set(table) - set(known))
+    if unknown:
+        where = f"{path}: " if path is not None else ""
+        raise ValueError(f"{where}unknown {what} {', '.join(unknown)} "
+                         f"(keys: {', '.join(known)})")
+
+
+def _thresholds_table(path, data):
+    """The file's ``[thresholds]``: known keys only, each a number."""
+    table = data.get("thresholds", {})
+    if not isinstance(table, dict):
+        raise ValueError(f"{path}: thresholds must be a [thresholds] table")
+    refuse_unknown_keys(table, DEFAULT_THRESHOLDS, "threshold", path)
+    for key, value in table.items():
+        if not _is_number(value):
+            raise ValueError(f"{path}: thresholds.{key} must be a number, not {value!r}")
+    return table
+
+
+#: Keys of a ``[drop]`` table: the weather and traffic folders, and the cameras'.
+DROP_KEYS = ("weather", "traffic", "cameras")
+
+
+def _drop_table(path, data, cameras):
+    """The file's ``[drop]``: known keys, folders as text, cameras of the site."""
+    table = data.get("drop", {})
+    if not isinstance(table, dict):
+        raise ValueError(f"{path}: drop must be a [drop] table")
+    refuse_unknown_keys(table, DROP_KEYS, "drop key", path)
+    for key in ("weather", "traffic"):
+        if key in table and not isinstance(table[key], str):
+            raise ValueError(f"{path}: drop.{key} must be a folder (text)")
+    folders = table.get("cameras", {})
+    if not isinstance(folders, dict) or not all(isinstance(v, str) for v in folders.values()):
+        raise ValueError(f"{path}: drop.cameras must map camera ids to folders")
+    strangers = sorted(set(folders) - set(cameras))
+    if strangers:
+        raise ValueError(f"{path}: drop.cameras names camera {', '.join(strangers)}, not "
+                         f"among the site's cameras ({', '.join(cameras) or 'none'})")
+    return table
 
 
 def _ripples_table(path, data):
@@ -237,10 +300,7 @@ def _ripples_table(path, data):
     table = data.get("ripples", {})
     if not isinstance(table, dict):
         raise ValueError(f"{path}: ripples must be a [ripples] table")
-    unknown = sorted(set(table) - set(DEFAULT_RIPPLES))
-    if unknown:
-        raise ValueError(f"{path}: unknown ripples key {', '.join(unknown)} "
-                         f"(keys: {', '.join(DEFAULT_RIPPLES)})")
+    refuse_unknown_keys(table, DEFAULT_RIPPLES, "ripples key", path)
     band = table.get("wavelength_band_m", DEFAULT_RIPPLES["wavelength_band_m"])
     if not (isinstance(band, list) and len(band) == 2 and all(map(_is_number, band))
             and 0 < band[0] < band[1]):
@@ -285,10 +345,7 @@ def _road_tables(path, data):
         elif not _is_number(value):
             raise ValueError(f"{path}: snow.{key} must be a number")
     risk_table = data.get("risk", {})
-    unknown = sorted(set(risk_table) - set(DEFAULT_RISK))
-    if unknown:
-        raise ValueError(f"{path}: unknown risk key {', '.join(unknown)} "
-                         f"(keys: {', '.join(DEFAULT_RISK)})")
+    refuse_unknown_keys(risk_table, DEFAULT_RISK, "risk key", path)
     return fleet, snow, dict(DEFAULT_RISK) | risk_table
 
 
@@ -683,10 +740,7 @@ def write_thresholds(home, site_id, thresholds, note):
     ValueError
         Unknown site or threshold key.
     """
-    unknown = sorted(set(thresholds) - set(DEFAULT_THRESHOLDS))
-    if unknown:
-        raise ValueError(f"unknown threshold {', '.join(unknown)} "
-                         f"(keys: {', '.join(DEFAULT_THRESHOLDS)})")
+    refuse_unknown_keys(thresholds, DEFAULT_THRESHOLDS, "threshold")
     return _write_noted_values(home, site_id, "calibrate-conditions", "thresholds",
                                thresholds, get_site(home, site_id).thresholds, note)
 

@@ -40,6 +40,7 @@ import duckdb
 import pandas as pd
 
 from corrugation import errors
+from corrugation.display import exception_line
 
 #: Ordered migrations: (version, description, SQL). Never edit a released one;
 #: append a new version instead. The observation tables carry no PRIMARY KEY: their
@@ -561,7 +562,7 @@ def _writes(db_path):
         yield
     except (duckdb.IOException, duckdb.FatalException) as exc:
         raise StoreWriteError(f"could not write the history {db_path}: "
-                              f"{_first_line(exc)}; this write stored nothing") from None
+                              f"{exception_line(exc)}; this write stored nothing") from None
 
 
 @contextlib.contextmanager
@@ -765,7 +766,7 @@ def transaction(con):
     try:
         con.execute("COMMIT")
     except duckdb.Error as exc:  # DuckDB could not write the commit to its WAL
-        raise StoreWriteError(f"could not commit to the history: {_first_line(exc)}; "
+        raise StoreWriteError(f"could not commit to the history: {exception_line(exc)}; "
                               "this write stored nothing") from None
 
 
@@ -926,7 +927,7 @@ def _parse(sql):
     try:
         return duckdb.extract_statements(sql)
     except duckdb.Error as exc:
-        raise StoreError(f"SQL error: {_first_line(exc)}") from None
+        raise StoreError(f"SQL error: {exception_line(exc)}") from None
 
 
 def _check_statement(con, statement, depth):
@@ -1145,13 +1146,13 @@ def open_query(db_path, sql, *, max_rows=QUERY_MAX_ROWS, wait_s=None,
             except duckdb.OutOfMemoryException as exc:
                 raise StoreError(f"query out of memory: it may use {QUERY_MEMORY_LIMIT} "
                                  f"(store.QUERY_MEMORY_LIMIT); narrow it "
-                                 f"({_first_line(exc)})") from None
+                                 f"({exception_line(exc)})") from None
             except duckdb.PermissionException as exc:
                 raise QueryRefused(f"refused: queries may read only the history "
                                    f"database, not files or other databases "
-                                   f"({_first_line(exc)})") from None
+                                   f"({exception_line(exc)})") from None
             except duckdb.Error as exc:
-                raise StoreError(f"SQL error: {_first_line(exc)}") from None
+                raise StoreError(f"SQL error: {exception_line(exc)}") from None
 
         try:
             with stopped():
@@ -1186,6 +1187,3 @@ def _statement_kind(statement):
     except ValueError:
         return "UNKNOWN"
 
-
-def _first_line(exc):
-    return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__

@@ -581,7 +581,8 @@ def test_drop_folders_of_a_relative_home_lie_under_it(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     home = pathlib.Path("data")
     site = sites.get_site(home, SITE)
-    folders = night.drop_folders(home, site, {"traffic": "elsewhere/traffic"})
+    site = dataclasses.replace(site, drop={"traffic": "elsewhere/traffic"})
+    folders = night.drop_folders(home, site)
     assert folders.weather == home / "drop" / SITE / "weather"
     assert folders.traffic == home / "elsewhere" / "traffic"
     assert folders.cameras["gate-north"] == home / "drop" / SITE / "cameras" / "gate-north"

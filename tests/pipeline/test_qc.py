@@ -1,10 +1,17 @@
 """Tests of corrugation.pipeline.qc."""
 
+import duckdb
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from corrugation.pipeline import qc
+from corrugation.pipeline import qc, store
+
+#: The history's first migration, where the ``qc_flagged`` macro is defined.
+_MACRO_CONNECTION = duckdb.connect()
+_MACRO_CONNECTION.execute(next(sql for _, _, sql in store.MIGRATIONS if "qc_flagged" in sql))
 
 
 def hourly(values, start="2016-01-19T00:00Z", column="air_temp_c", station="s"):
@@ -104,3 +111,24 @@ def test_celsius_temperatures_pass_unit_check(values, snow_cm):
     """Winter degC with snow, and a hot summer without, raise no unit flag."""
     found, notes = qc.check_temperature_units(hourly(values).assign(snow_depth_cm=snow_cm))
     assert not notes and not any(mask.any() for mask in found.values())
+
+
+_FLAG = st.one_of(st.sampled_from(["duplicate_conflict", "future", "range:air_temp_c",
+                                   "step:snow_depth_cm", "persistence:vehicles"]),
+                  st.text(alphabet="abc:_", max_size=8))
+
+
+@settings(max_examples=200, deadline=None)
+@given(flags=st.lists(_FLAG, max_size=5),
+       element=st.sampled_from(["air_temp_c", "snow_depth_cm", "vehicles", "c"]))
+def test_flagged_is_the_history_macro(flags, element):
+    """qc.flagged and the history's SQL macro qc_flagged agree on any flag list."""
+    con = _MACRO_CONNECTION
+    in_sql = con.execute("SELECT qc_flagged(?::VARCHAR[], ?)", [flags, element]).fetchone()[0]
+    assert qc.flagged(flags, element) is bool(in_sql)
+
+
+@pytest.mark.parametrize("flags", [None, float("nan"), []])
+def test_no_flags_mark_nothing(flags):
+    """A row read without flags (None, NaN) or with none marks no value."""
+    assert qc.flagged(flags, "air_temp_c") is False

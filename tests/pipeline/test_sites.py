@@ -234,3 +234,37 @@ def test_write_thresholds_copies_a_shipped_site_and_refuses_unknown_keys(tmp_pat
     assert site.path == str(tmp_path / "sites" / "sapporo-tollgate.toml")
     assert site.thresholds["snow_depth_min_cm"] == 60.0
     assert "made by corrugation calibrate-conditions" in pathlib.Path(site.path).read_text()
+
+
+@pytest.mark.parametrize("edit, message", [
+    (("snow_depth_min_cm =", "snow_depth_mim_cm ="), "unknown threshold snow_depth_mim_cm"),
+    (("air_temp_max_c = 0.0", "air_temp_max_c = 'zero'"), "thresholds.air_temp_max_c must be"),
+])
+def test_a_misspelt_or_bad_threshold_is_refused_by_name(tmp_path, edit, message):
+    """[thresholds] refuses an unknown key (a typo is not ignored) and a non-number."""
+    path = pathlib.Path(sites.add_site(tmp_path, "road", "Asia/Tokyo").path)
+    text = path.read_text()
+    assert edit[0] in text
+    path.write_text(text.replace(edit[0], edit[1]))
+    with pytest.raises(ValueError, match=message):
+        sites.load_site(path)
+
+
+@pytest.mark.parametrize("table, message", [
+    ('[drop]\nweather = "w"\nfolder = "x"\n', "unknown drop key folder"),
+    ('[drop]\nweather = 3\n', "drop.weather must be a folder"),
+    ('[drop.cameras]\nnorth = "n"\n', "names camera north, not among"),
+])
+def test_a_bad_drop_table_is_refused(tmp_path, table, message):
+    """[drop] takes weather, traffic and the site's own cameras' folders only."""
+    path = pathlib.Path(sites.add_site(tmp_path, "road", "Asia/Tokyo").path)
+    path.write_text(path.read_text() + table)
+    with pytest.raises(ValueError, match=message):
+        sites.load_site(path)
+
+
+def test_the_drop_table_is_part_of_the_site(tmp_path):
+    """A good [drop] table is read once, with the site, into Site.drop."""
+    path = pathlib.Path(sites.add_site(tmp_path, "road", "Asia/Tokyo").path)
+    path.write_text(path.read_text() + '[drop]\nweather = "in/weather"\n')
+    assert sites.load_site(path).drop == {"weather": "in/weather"}

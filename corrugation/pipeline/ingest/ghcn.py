@@ -218,7 +218,8 @@ def _head(path):
         return None
 
 
-def _first_line(text):
+def _first_nonblank_line(text):
+    """The first line of a text that is not blank (a file's header)."""
     for line in text.split("\n"):
         if line.strip():
             return line.rstrip("\r")
@@ -263,7 +264,7 @@ def sniff_ghcn_long(path):
     text = _head(path)
     if text is None:
         return False
-    first = _first_line(text)
+    first = _first_nonblank_line(text)
     return (first.replace(" ", "").split(",") == RENAMED_HEADER
             or bool(_BY_YEAR_ROW.match(first)))
 
@@ -291,7 +292,7 @@ def read_ghcn_long(path, *, timezone=None):
     """
     path = pathlib.Path(path)
     lines = _read_lines(path)
-    first = _first_line("\n".join(lines))
+    first = _first_nonblank_line("\n".join(lines))
     if first.replace(" ", "").split(",") == RENAMED_HEADER:
         match = _STATION_IN_NAME.match(path.name)
         station = match["id"] if match else ""
@@ -351,7 +352,7 @@ def sniff_ghcn_dly(path):
         4-character element and a 5-character value.
     """
     text = _head(path)
-    return text is not None and bool(_DLY_LINE.match(_first_line(text)))
+    return text is not None and bool(_DLY_LINE.match(_first_nonblank_line(text)))
 
 
 def read_ghcn_dly(path, *, timezone=None):
@@ -377,7 +378,7 @@ def read_ghcn_dly(path, *, timezone=None):
     """
     path = pathlib.Path(path)
     lines = _read_lines(path)
-    if not _DLY_LINE.match(_first_line("\n".join(lines))):
+    if not _DLY_LINE.match(_first_nonblank_line("\n".join(lines))):
         raise FormatError(f"{path}: first line is not a GHCN .dly record")
     pivot = _Pivot()
     for line, text in enumerate(lines, start=1):

@@ -16,7 +16,7 @@ import pandas as pd
 
 from corrugation.pipeline import inputs, qc, store
 from corrugation.pipeline import sites as sites_module
-from corrugation.pipeline.ingest import canonical_weather, formats
+from corrugation.pipeline.ingest import canonical_weather, formats, records
 from corrugation.pipeline.ingest.records import UNTERMINATED, FormatError, shorten
 
 #: Natural key (besides site and source) and compared values, per kind.
@@ -111,13 +111,6 @@ def run_id(kind, format_name, site_id, camera_id, sha256):
     the same run, so a repeat leaves the database content unchanged."""
     key = "|".join([kind, format_name, site_id, camera_id or "", sha256])
     return hashlib.sha256(key.encode()).hexdigest()[:16]
-
-
-def local_dates(instants, timezone):
-    """Local date of the hour ending at each instant (JMA's day: 01:00-24:00, so an
-    observation at 00:00 belongs to the day before)."""
-    shifted = instants - pd.Timedelta(microseconds=1)
-    return shifted.dt.tz_convert(timezone).dt.tz_localize(None).dt.normalize()
 
 
 def _route(frame, site, sites, rejections, notes):
@@ -239,7 +232,8 @@ def _store_columns(frame, kind, provider, site, sites, camera_id, identifier):
         dates = pd.Series(pd.NaT, index=frame.index, dtype="datetime64[ns]")
         for site_id, rows in frame.groupby("site_id").groups.items():
             zone = (sites.get(site_id) or site).timezone
-            dates.loc[rows] = local_dates(frame.loc[rows, "observed_at"], zone)
+            dates.loc[rows] = records.hour_ending_local_dates(frame.loc[rows, "observed_at"],
+                                                              zone)
         frame["local_date"] = dates
     if "local_date" in frame:
         frame["local_date"] = frame["local_date"].dt.date

@@ -68,6 +68,45 @@ def year_outside(year):
     return f"year {year} is outside the years read ({YEARS[0]}-{YEARS[1]})"
 
 
+def hour_ending_local_dates(instants, timezone):
+    """Local date of the hour ending at each instant: JMA's day runs from the hour
+    ending 01:00 to the hour ending 24:00, so an observation at 00:00 belongs to the
+    day before.
+
+    Parameters
+    ----------
+    instants : array_like of tz-aware datetimes
+        Hour ends.
+    timezone : str
+        The site's IANA zone.
+
+    Returns
+    -------
+    pandas.Series
+        Naive local midnights (datetime64), one per instant.
+    """
+    shifted = pd.Series(instants) - pd.Timedelta(microseconds=1)
+    return shifted.dt.tz_convert(timezone).dt.tz_localize(None).dt.normalize()
+
+
+def check_period(start, end, names=("start", "end"), error=ValueError):
+    """Refuse a period whose first day comes after its last: the one rule of every
+    ``--start``/``--end`` and every ``start``/``end`` argument.
+
+    Parameters
+    ----------
+    start, end : datetime.date
+        First and last day.
+    names : tuple of str, optional
+        What the two are called where they were given (``("--start", "--end")`` on
+        the command line).
+    error : type, optional
+        The exception to raise (a ``ValueError`` by default).
+    """
+    if start > end:
+        raise error(f"{names[0]} {start.isoformat()} is after {names[1]} {end.isoformat()}")
+
+
 def years_outside(years):
     """:func:`year_outside` of each of ``years`` (array-like, NaN for none), None where
     the year is read or absent; an object array."""

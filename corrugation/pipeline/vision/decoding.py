@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
+from corrugation.display import exception_line
 from corrugation.pipeline import inputs
 
 #: Most pixels a decoded frame may have [px]: 50 Mpx, above a 48 Mpx phone photo
@@ -117,7 +118,7 @@ def _header_size(data, name, max_pixels):
     except UnidentifiedImageError:
         raise ValueError(f"unreadable {name} header (not one Pillow can parse)") from None
     except HEADER_ERRORS as exc:
-        raise ValueError(f"unreadable {name} header ({_first_line(exc)})") from None
+        raise ValueError(f"unreadable {name} header ({exception_line(exc)})") from None
     else:
         declared = f"{width} x {height} px"
     if width is None or width * height > max_pixels:
@@ -168,12 +169,8 @@ def read_image(path, flags, *, reduce=None):
     try:
         image = cv2.imdecode(np.frombuffer(data, np.uint8), flags)
     except cv2.error as exc:
-        raise ValueError(f"not a readable image ({_first_line(exc)})") from None
+        raise ValueError(f"not a readable image ({exception_line(exc)})") from None
     if image is None:
         raise ValueError("not a readable image")
     return image, name, size
 
-
-def _first_line(exc):
-    text = str(exc).strip()
-    return text.splitlines()[-1].strip() if text else type(exc).__name__

@@ -146,13 +146,6 @@ def test_run_id_is_deterministic():
     assert load.run_id("k", "f", "s", None, "abc") != load.run_id("k", "f", "t", None, "abc")
 
 
-def test_local_dates_in_the_site_zone():
-    """Local dates come from the site's zone, not UTC."""
-    instants = pd.Series(pd.to_datetime(["2016-01-19T15:30Z", "2016-01-19T14:30Z"]))
-    dates = load.local_dates(instants, "Asia/Tokyo")
-    assert [str(d.date()) for d in dates] == ["2016-01-20", "2016-01-19"]
-
-
 @pytest.mark.parametrize("relative, kind, format_name", [
     ("weather/jma_obsdl/standard.csv", "weather", "jma-obsdl"),
     ("weather/jma_obsdl/web-format.csv", "weather", "jma-obsdl"),
