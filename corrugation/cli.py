@@ -212,12 +212,6 @@ def cmd_simulate(args):
 
 # --- Road mode: risk, vehicle-study, fit-site (issue 6) ---------------------------
 
-#: Keys every ``risk --json`` object has (the issue's contract; more follow).
-RISK_JSON_KEYS = ("site", "date", "triggered", "risk_level", "predicted_height_m",
-                  "predicted_wavelength_m", "height_band_m", "passages_to_hazard", "advice",
-                  "withheld_advice", "risk_reason")
-
-
 def _range_type(unit, example):
     """argparse type factory: ``LOW:HIGH`` numbers in ``unit``, 0 < LOW < HIGH."""
     def parse(text):
@@ -1349,17 +1343,6 @@ def cmd_label(args):
     return 0
 
 
-#: Keys of each ``conditions --json`` object (the issue's contract) and the extras.
-CONDITIONS_JSON_KEYS = ("date", "snow", "temperature", "traffic", "triggered", "severity",
-                        "hours", "explanation", "mode", "snow_detail",
-                        "temperature_detail", "traffic_detail", "qualifying_hours",
-                        "caveats")
-
-
-#: Keys an ``outlook --json`` object has beyond those of ``conditions --json``.
-OUTLOOK_JSON_KEYS = ("source", "issued_at", "forecast_hours", "observed_hours")
-
-
 def cmd_conditions(args):
     from corrugation.pipeline import conditions
     from corrugation.pipeline import sites as site_configs
@@ -1369,7 +1352,7 @@ def cmd_conditions(args):
     records.check_period(args.start, args.end, ("--start", "--end"), UserError)
     results = conditions.evaluate_site(db, site, args.start, args.end)
     if args.json:
-        _json([{key: r[key] for key in CONDITIONS_JSON_KEYS} for r in results])
+        _json([{key: r[key] for key in conditions.JSON_KEYS} for r in results])
         return 0
     columns = ["date", "mode", "snow", "temperature", "traffic", "triggered", "severity",
                "hours"]
@@ -1402,9 +1385,6 @@ def cmd_calibrate_conditions(args):
     report["applied"] = bool(args.apply and changes)
     report["site_path"] = site.path
     cv = report["model"]["cv"]
-    # A proposal the tree cannot back in cross-validation is a hint, not evidence.
-    report["model"]["tree_beats_rule"] = bool(
-        cv["tree_balanced_accuracy"]["mean"] > cv["rule_balanced_accuracy"]["mean"])
     if report["applied"]:
         note = f"corrugation calibrate-conditions {datetime.date.today().isoformat()}"
         report["site_path"] = site_configs.write_thresholds(home, site.id, changes, note).path
@@ -1474,7 +1454,7 @@ def cmd_outlook(args):
             issued_before = issued_before.tz_localize(site.timezone)
     result = conditions.outlook(db, site, day, issued_before)
     if args.json:
-        _json({key: result[key] for key in CONDITIONS_JSON_KEYS + OUTLOOK_JSON_KEYS})
+        _json({key: result[key] for key in conditions.JSON_KEYS + conditions.OUTLOOK_JSON_KEYS})
         return 0
     print(f"{site.id} outlook for {day.isoformat()} (forecast issued "
           f"{result['issued_at'].tz_convert(site.timezone).isoformat()}; not an "

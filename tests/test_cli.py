@@ -832,6 +832,9 @@ def test_calibrate_conditions_cautions_when_the_tree_does_not_beat_the_rule(
         cv["tree_balanced_accuracy"]["mean"] > cv["rule_balanced_accuracy"]["mean"])
     assert report["model"]["tree_beats_rule"] is False
     assert any(e["changed"] for e in report["model"]["proposal"].values())
+    evidence = json.loads((pathlib.Path(home) / "calibration" / "test-road-conditions"
+                           / "evidence.json").read_text())
+    assert evidence["model"]["tree_beats_rule"] is False   # the file says what is printed
     code, out, _ = run(capsys, "calibrate-conditions", "--site", "test-road", "--labels",
                        str(labels), "--home", home)
     assert code == 0 and "caution" in out

@@ -90,6 +90,13 @@ HOUR = pd.Timedelta(hours=1)
 HOURS_PER_DAY = 24
 #: Element names, as QC flags name them (``range:air_temp_c``).
 ELEMENTS = ("air_temp_c", "snow_depth_cm", "snowfall_cm")
+#: Keys of each day's result that ``conditions --json`` prints, in order (the
+#: issue's contract and the extras), and the keys an ``outlook --json`` object has
+#: beyond them.
+JSON_KEYS = ("date", "snow", "temperature", "traffic", "triggered", "severity",
+             "hours", "explanation", "mode", "snow_detail", "temperature_detail",
+             "traffic_detail", "qualifying_hours", "caveats")
+OUTLOOK_JSON_KEYS = ("source", "issued_at", "forecast_hours", "observed_hours")
 DAILY_ELEMENTS = ("air_temp_mean_c", "air_temp_min_c", "air_temp_max_c",
                   "snow_depth_cm", "snowfall_cm")
 

@@ -641,8 +641,9 @@ def fit_threshold_model(days, thresholds, *, max_depth=2, cv_folds=5, random_sta
     dict
         ``kind``, ``max_depth``, ``features`` (used), ``features_dropped`` (no known
         value), ``cv`` (:func:`cross_validated_scores`), ``splits``,
-        ``unused_splits``, ``tree_text`` and ``proposal``
-        (:func:`proposed_thresholds`).
+        ``unused_splits``, ``tree_text``, ``proposal``
+        (:func:`proposed_thresholds`) and ``tree_beats_rule`` (whether the tree's
+        cross-validated balanced accuracy beats the current rule's).
 
     Raises
     ------
@@ -671,7 +672,11 @@ def fit_threshold_model(days, thresholds, *, max_depth=2, cv_folds=5, random_sta
             "features": used, "features_dropped": dropped, "cv": cv, "splits": splits,
             "unused_splits": unused,
             "tree_text": tree.export_text(model, feature_names=used, decimals=2),
-            "proposal": proposal}
+            "proposal": proposal,
+            # A proposal the tree cannot back in cross-validation is a hint, not
+            # evidence; evidence.json says which it is.
+            "tree_beats_rule": bool(cv["tree_balanced_accuracy"]["mean"]
+                                    > cv["rule_balanced_accuracy"]["mean"])}
 
 
 def day_table(results, aggregates, labels):

@@ -46,6 +46,11 @@ from corrugation.model import ensemble, fleet, road
 from corrugation.pipeline import conditions, paths, sites, store
 
 RISK_LEVELS = ("none", "low", "moderate", "high")
+#: Keys every result of :func:`assess_day` (and so every ``risk --json`` object) has:
+#: the issue's contract; more follow.
+JSON_KEYS = ("site", "date", "triggered", "risk_level", "predicted_height_m",
+             "predicted_wavelength_m", "height_band_m", "passages_to_hazard", "advice",
+             "withheld_advice", "risk_reason")
 RIPPLES_SEEN, CLEAN_ROAD, NO_CAMERA = "ripples seen", "clean road", "no camera data"
 #: Version of the road model and risk rules stored with each row.
 MODEL_VERSION = "road-risk-3"

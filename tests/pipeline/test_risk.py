@@ -97,9 +97,7 @@ def test_triggered_day_is_simulated_and_stored(history):
     """A triggered day gets a prediction, a band, a growth curve and ranked advice."""
     _, db, site = history
     result = risk.assess_day(db, site, DAY)
-    assert {"site", "date", "triggered", "risk_level", "predicted_height_m",
-            "predicted_wavelength_m", "height_band_m", "passages_to_hazard",
-            "advice"} <= set(result)
+    assert set(risk.JSON_KEYS) <= set(result)
     assert result["triggered"] and result["risk_level"] in risk.RISK_LEVELS[1:]
     low, high = result["height_band_m"]
     assert low <= result["predicted_height_m"] <= high
