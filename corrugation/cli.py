@@ -19,13 +19,12 @@ import os
 import pathlib
 import re
 import sys
-import time
-import uuid
 import warnings
 
 import numpy as np
 
 from corrugation import errors
+from corrugation import display
 from corrugation.display import one_line, visible
 from corrugation.errors import UserError
 from corrugation.model.parameters import TrackParameters
@@ -107,15 +106,6 @@ def _warn(message):
     print(f"corrugation: warning: {visible(one_line(str(message)))}", file=sys.stderr)
 
 
-def _progress(label, unit="runs"):
-    """Progress on stderr, about every tenth of the work."""
-    started = time.perf_counter()
-
-    def report(done, total):
-        if done == total or done % max(1, total // 10) == 0:
-            print(f"{label}: {done}/{total} {unit}, {time.perf_counter() - started:.1f} s",
-                  file=sys.stderr, flush=True)
-    return report
 
 
 def _json(obj):
@@ -244,7 +234,7 @@ def cmd_risk(args):
     home, db = _paths(args)
     site = site_configs.get_site(home, args.site)
     result = risk.assess_day(db, site, args.date, progress=None if args.json else
-                             _progress("risk"))
+                             display.progress("risk"))
     if args.json:
         _json(result)
         return 0
@@ -341,7 +331,7 @@ def cmd_speed_study(args):
     from corrugation.model import speed
     _check_study_size(args.points, args.passages)
     study = speed.speed_study(args.speed_range, points=args.points, passages=args.passages,
-                              progress=None if args.json else _progress("speed-study",
+                              progress=None if args.json else display.progress("speed-study",
                                                                         "speeds"))
     if args.json:
         _json(study)
@@ -372,7 +362,7 @@ def cmd_fit_site(args):
     from corrugation.pipeline import snow_fit
     home, db = _paths(args)
     site = site_configs.get_site(home, args.site)
-    fit = snow_fit.fit_site(db, site, progress=None if args.json else _progress("fit-site",
+    fit = snow_fit.fit_site(db, site, progress=None if args.json else display.progress("fit-site",
                                                                                   "points"))
     written = None
     if not args.dry_run:
@@ -612,7 +602,7 @@ def cmd_reproduce(args):
         raise UserError(f"--seeds must be >= 1, not {args.seeds}")
     errors.check_budget("--seeds", args.seeds, REPRODUCE_MAX_SEEDS, "seeds per point",
                         "cli.REPRODUCE_MAX_SEEDS: 28,000 runs, a few minutes on 2 cores")
-    rep = reproduce(seeds=args.seeds, progress=_progress("reproduce"))
+    rep = reproduce(seeds=args.seeds, progress=display.progress("reproduce"))
     written = []
     if not args.no_figures:
         from corrugation import plots
@@ -1043,7 +1033,6 @@ def cmd_sites(args):
 
 def cmd_calibrate(args):
     import cv2
-    import numpy as np
 
     from corrugation.pipeline import paths
     from corrugation.pipeline import sites as site_configs
@@ -1057,32 +1046,16 @@ def cmd_calibrate(args):
     except ValueError as exc:
         raise UserError(f"--image {image_path}: {exc}") from None
     height, width = frame.shape[:2]
-    points = np.array(args.points, float)
-    if args.polygon:
-        polygon = np.array(args.polygon, float)
-    else:  # the hull's vertices, as given (not as float32)
-        hull = cv2.convexHull(points[:, :2].astype(np.float32), returnPoints=False)
-        polygon = points[hull[:, 0], :2]
-    calibration = calib.CameraCalibration(
-        image_points_px=points[:, :2], road_points_m=points[:, 2:],
-        road_polygon_px=polygon, travel_direction=args.travel,
-        image_size_px=(width, height))
-    for name, xy in (("image point", points[:, :2]), ("polygon vertex", polygon)):
-        outside = [i + 1 for i, (u, v) in enumerate(xy)
-                   if not (0 <= u <= width - 1 and 0 <= v <= height - 1)]
-        if outside:
-            _warn(f"{name} {', '.join(map(str, outside))} outside the {width}x{height}"
-                  f" frame (points are column,row [px])")
-    gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
     try:
-        view = calib.top_view(gray, calibration)
-    except ValueError as exc:
+        marked = calib.calibrate_from_marks(frame, args.points, args.polygon, args.travel)
+    except calib.NoTopView as exc:
         raise UserError(f"{exc}; nothing written")
+    calibration, view, polygon = (marked.calibration, marked.view,
+                                  marked.calibration.road_polygon_px)
     preview_path = pathlib.Path(args.preview) if args.preview else (
         home / "calibration" / f"{site.id}-{paths.file_safe(args.camera)}-preview.png")
     try:
-        ok, encoded = cv2.imencode(preview_path.suffix or ".png",
-                                   calib.calibration_preview(frame, calibration, view))
+        ok, encoded = cv2.imencode(preview_path.suffix or ".png", marked.preview_bgr)
     except cv2.error:
         ok = False
     if not ok:
@@ -1125,7 +1098,7 @@ def cmd_detect(args):
                    if args.camera else None)
     band = _band(args)
     model = presence.load_model(args.model) if args.model else presence.default_model()
-    progress = _progress("detect") if len(args.images) >= 20 and not args.json else None
+    progress = display.progress("detect") if len(args.images) >= 20 and not args.json else None
     results = detect.analyze_paths(args.images, calibration, model=model,
                                    band_m=band, progress=progress)
     keys = ("path", "frame_ok", "reason", "ripple_present", "ripple_score",
@@ -1204,7 +1177,7 @@ def cmd_ripples(args):
     else:
         model, chosen = site_models.camera_model(db, site.id, camera)
     calibration = site.calibrations.get(camera)
-    report = None if args.json else _progress("ripples", unit="frames")
+    report = None if args.json else display.progress("ripples", unit="frames")
 
     def progress(done, total):
         if report is not None and total >= RIPPLES_PROGRESS_FRAMES:
@@ -1497,14 +1470,14 @@ def cmd_train_detector(args):
         print(f"rendering and measuring {len(specs)} synthetic frames (split 'train',"
               f" seed {args.seed})", file=sys.stderr)
         labelled = training.labelled_windows(specs, workers=args.workers,
-                                             progress=_progress("train-detector", "frames"),
+                                             progress=display.progress("train-detector", "frames"),
                                              paving_seed=args.seed)
         samples = labelled["samples"]
         recipe = training.recipe("train", args.frames, args.seed)
     if photos:
         print(f"measuring {len(photos)} labelled photos from {args.labels}", file=sys.stderr)
         measured = training.photo_windows(photos, workers=args.workers,
-                                          progress=_progress("labelled photos", "frames"))
+                                          progress=display.progress("labelled photos", "frames"))
         for path, reason in measured["skipped"]:
             _warn(f"{path}: skipped: {reason}")
         for mode, (features, labels) in measured["samples"].items():
@@ -1559,7 +1532,7 @@ def _train_site_detector(args):
     reporters = {}
 
     def progress(label, done, total):
-        reporters.setdefault(label, _progress(f"train-detector: {label}", "frames"))(
+        reporters.setdefault(label, display.progress(f"train-detector: {label}", "frames"))(
             done, total)
 
     try:

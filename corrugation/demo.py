@@ -14,7 +14,7 @@ import pathlib
 import sys
 import time
 
-from corrugation import sample_season
+from corrugation import display, sample_season
 from corrugation.pipeline import nightly as night
 from corrugation.pipeline import sites, store
 
@@ -60,8 +60,10 @@ def run_demo(home, db, *, out=sys.stdout, days=len(sample_season.DAY_STORY),
     site = sites.get_site(home, DEMO_SITE)
     root = night.drop_folders(home, site).weather.parent
     print(f"generating the sample season into {root} ...", file=out, flush=True)
+    report = display.progress("sample season", "frames")
+
     def progress(done, total):
-        flows.progress_bar(done, total, "frames")
+        report(done, total)
         stopping.check()  # a safe point: the season is written again by a rerun
 
     season = sample_season.generate_season(

@@ -43,13 +43,12 @@ Import this module after :func:`corrugation.flows.prefect_environment`.
 import datetime
 import os
 import pathlib
-import sys
 
 from prefect import flow, task
 from prefect.artifacts import create_markdown_artifact
 from prefect.cache_policies import NO_CACHE
 
-from corrugation import errors
+from corrugation import display, errors
 from corrugation.flows import stopping
 from corrugation.pipeline import nightly as night
 from corrugation.pipeline import inputs, paths, sites
@@ -338,25 +337,17 @@ def _backfill(site_id, start, end, home, db, reports, force, dask_address):
     night_flow = (nightly if dask_address is None
                   else nightly.with_options(task_runner=dask_runner(dask_address)))
     summaries = []
+    report = display.progress("backfill", "nights")
     for index, day in enumerate(days):
-        progress_bar(index, len(days), f"{site_id} {day.isoformat()}")
+        report(index, len(days), f"{site_id} {day.isoformat()}")
         summaries.append(night_flow(site_id, day.isoformat(), home=home, db=db,
                                     reports=reports, force=force,
                                     in_process=dask_address is not None))
         if summaries[-1]["stopped"]:
-            sys.stderr.write("\n")
+            report.stop()
             return summaries
-    progress_bar(len(days), len(days), "done")
+    report(len(days), len(days))
     return summaries
-
-
-def progress_bar(done, total, label, width=30):
-    """Draw a one-line text progress bar on standard error (a newline when done)."""
-    filled = round(width * done / max(total, 1))
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<32}")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
 
 
 def deployments(chosen_sites, *, cron, home, db, reports=None):

@@ -23,9 +23,12 @@ and the across-road axis along the columns.
 import dataclasses
 import functools
 import math
+import warnings
 
 import cv2
 import numpy as np
+
+from corrugation import errors
 
 #: Top-view samples per shortest wavelength of the band [px]: 5 keeps the band's top
 #: frequency at 0.2 cycle/px, well inside Nyquist, with a small top view.
@@ -404,6 +407,88 @@ PREVIEW_MIN_GRID_PX = 12
 PREVIEW_GRID_STEPS_M = (1, 2, 5, 10, 20, 50, 100)
 #: The top-view panel is at most this many times as wide as the frame [-].
 PREVIEW_MAX_WIDTH_FACTOR = 2.0
+
+
+@dataclasses.dataclass(frozen=True)
+class MarkedCalibration:
+    """A camera calibrated from four marks on one of its frames.
+
+    Attributes
+    ----------
+    calibration : CameraCalibration
+        The calibration.
+    view : TopView
+        The frame's top view through it.
+    preview_bgr : numpy.ndarray
+        :func:`calibration_preview` of the frame (BGR).
+    """
+
+    calibration: "CameraCalibration"
+    view: "TopView"
+    preview_bgr: np.ndarray
+
+
+class NoTopView(ValueError):
+    """The marks give no top view of the road (degenerate, or beyond what the frame
+    resolves)."""
+
+
+def calibrate_from_marks(frame_bgr, marks, polygon_px=None, travel_direction=(0.0, 1.0)):
+    """Calibrate a camera from four marks on a frame (``corrugation calibrate``).
+
+    Parameters
+    ----------
+    frame_bgr : numpy.ndarray
+        The frame, BGR.
+    marks : array_like, shape (4, 4)
+        Four marks: image column, row [px] and road x, y [m].
+    polygon_px : array_like, shape (n, 2), optional
+        The road region to analyse [px] (default: the convex hull of the marks,
+        its vertices as given).
+    travel_direction : tuple of float, optional
+        Travel direction in road coordinates [-].
+
+    Returns
+    -------
+    MarkedCalibration
+
+    Raises
+    ------
+    ValueError
+        Marks a calibration cannot hold (:class:`CameraCalibration`).
+    NoTopView
+        Marks that make no top view of the road.
+
+    Warns
+    -----
+    corrugation.errors.CorrugationWarning
+        A mark or polygon vertex outside the frame (the calibration is still made:
+        a mark may lie just beyond the picture).
+    """
+    height, width = frame_bgr.shape[:2]
+    points = np.array(marks, float)
+    if polygon_px is not None:
+        polygon = np.array(polygon_px, float)
+    else:
+        hull = cv2.convexHull(points[:, :2].astype(np.float32), returnPoints=False)
+        polygon = points[hull[:, 0], :2]
+    calibration = CameraCalibration(
+        image_points_px=points[:, :2], road_points_m=points[:, 2:],
+        road_polygon_px=polygon, travel_direction=travel_direction,
+        image_size_px=(width, height))
+    for name, xy in (("image point", points[:, :2]), ("polygon vertex", polygon)):
+        beyond = [i + 1 for i, (u, v) in enumerate(xy)
+                  if not (0 <= u <= width - 1 and 0 <= v <= height - 1)]
+        if beyond:
+            warnings.warn(f"{name} {', '.join(map(str, beyond))} outside the "
+                          f"{width}x{height} frame (points are column,row [px])",
+                          errors.CorrugationWarning, stacklevel=2)
+    try:
+        view = top_view(cv2.cvtColor(frame_bgr, cv2.COLOR_BGR2GRAY), calibration)
+    except ValueError as exc:
+        raise NoTopView(str(exc)) from None
+    return MarkedCalibration(calibration, view,
+                             calibration_preview(frame_bgr, calibration, view))
 
 
 def calibration_preview(image_bgr, calibration, view=None):

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from corrugation.pipeline.vision import scenes
+from corrugation import errors
 from corrugation.pipeline.vision.calibration import (CameraCalibration,
                                                      along_road_px_per_m,
+                                                     NoTopView, calibrate_from_marks,
                                                      calibration_preview, top_view)
 
 #: A small frame with 0.5 m ripples: large enough for a resolvable top view.
@@ -197,3 +199,40 @@ def test_calibration_preview_is_frame_beside_top_view():
     assert not np.array_equal(preview[:SIZE[1], :SIZE[0]], image)  # drawn on
     assert np.array_equal(image, before)                            # input untouched
     assert calibration_preview(grey(), truth_calibration()).shape == preview.shape
+
+
+def near_marks(truth):
+    """Four marks of the road 6-11 m from the camera, where 640x480 resolves 0.2 m."""
+    road = np.array([[-3.0, 6.0], [3.0, 6.0], [3.0, 11.0], [-3.0, 11.0]])
+    return np.hstack([cv2.perspectiveTransform(road[None], truth.road_to_image)[0], road])
+
+
+def test_calibrate_from_marks_matches_the_scene():
+    """Four marks of a rendered frame give its calibration, a top view and a preview;
+    without a polygon the marks' hull is the region."""
+    image, truth = scenes.render_scene(SPEC)
+    marks = near_marks(truth)
+    marked = calibrate_from_marks(image, marks)
+    np.testing.assert_array_equal(marked.calibration.image_points_px, marks[:, :2])
+    assert marked.calibration.image_size_px == SIZE
+    assert len(marked.calibration.road_polygon_px) == 4
+    assert marked.preview_bgr.shape[0] > SIZE[1] and marked.view.image.size
+    (left, right) = marked.view.across_range_m
+    assert left == pytest.approx(-3.0, abs=0.05) and right == pytest.approx(3.0, abs=0.05)
+
+
+def test_marks_too_far_to_resolve_give_no_top_view():
+    """The scene's own far marks, their hull the region, at 640x480: NoTopView."""
+    image, truth = scenes.render_scene(SPEC)
+    marks = np.hstack([truth.image_points, truth.road_points_m])
+    with pytest.raises(NoTopView, match="no part of the road region"):
+        calibrate_from_marks(image, marks)
+
+
+def test_calibrate_from_marks_warns_of_marks_beyond_the_frame():
+    """A mark outside the picture is a warning, not a refusal."""
+    image, truth = scenes.render_scene(SPEC)
+    marks = near_marks(truth)
+    polygon = np.vstack([marks[:, :2], [[-20.0, 470.0]]])
+    with pytest.warns(errors.CorrugationWarning, match="polygon vertex 5 outside"):
+        calibrate_from_marks(image, marks, polygon)
