@@ -21,7 +21,7 @@ The season
     camera and time, since the catalogue refuses exact copies (same SHA-256). A
     frame's time is in its name (``<camera>_<YYYYMMDD>_<HHMMSS>.jpg``), one folder
     per camera and local day, as the drop folders expect
-    (:mod:`corrugation.pipeline.nightly`). The weather and traffic are one CSV
+    (:mod:`corrugation.pipeline.night`). The weather and traffic are one CSV
     each for the whole season, ingested again every night (an unchanged file is
     the same ingest run).
 
@@ -405,7 +405,7 @@ def _label(sql):
 
 def time_queries(db, runs, *, target_ms=QUERY_TARGET_MS):
     """Time the report's and the flow's history queries (printed); the worst ratio."""
-    from corrugation.pipeline import nightly as night
+    from corrugation.pipeline import night
     from corrugation.pipeline import report, store
     from corrugation.pipeline.vision import timeline
     site = sample_season.shipped_site()

@@ -15,7 +15,7 @@ import sys
 import time
 
 from corrugation import display, sample_season
-from corrugation.pipeline import nightly as night
+from corrugation.pipeline import night
 from corrugation.pipeline import sites, store
 
 #: The site the sample season is recorded at (shipped in corrugation/data/sites).

@@ -20,7 +20,7 @@ import sys
 from corrugation import errors
 from corrugation.errors import UserError
 from corrugation.flows import prefect_environment, stopping
-from corrugation.pipeline import nightly as night
+from corrugation.pipeline import night
 from corrugation.pipeline import paths, sites
 from corrugation.pipeline.ingest import records
 

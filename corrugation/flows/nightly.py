@@ -1,7 +1,7 @@
 """The nightly flow, the backfill flow and their served deployments.
 
 ``nightly(site_id, date)`` takes in what arrived in the site's drop folders
-(:mod:`corrugation.pipeline.nightly`), analyses the day's frames, evaluates the
+(:mod:`corrugation.pipeline.night`), analyses the day's frames, evaluates the
 conditions, simulates the risk of a triggered day, writes the report and logs the
 night. Every step is a plain pipeline function; this module only orders them,
 retries what can fail transiently, and keeps one failing source from losing the
@@ -21,19 +21,19 @@ rest of the night:
 Stopping: SIGTERM or SIGINT (:mod:`corrugation.flows.stopping`) stops a run at
 its next safe point (before the night, after each source's ingest, each batch of
 frames, each camera's day, the conditions and the risk), where it logs the night
-as not complete (:data:`~corrugation.pipeline.nightly.STOPPED`) and returns its
+as not complete (:data:`~corrugation.pipeline.night.STOPPED`) and returns its
 summary with ``stopped`` set; a backfill stops before its next night. A rerun
 computes the night again.
 
 Crash safety: before it changes anything a run logs its night as not complete
-(:func:`~corrugation.pipeline.nightly.begin_night`); only its last step logs it
+(:func:`~corrugation.pipeline.night.begin_night`); only its last step logs it
 complete. Every write is one transaction and every output is rewritten whole by
 a rerun, so a run killed at any point leaves a database that opens, and the next
 run (no ``--force`` needed) completes the night with the content an uninterrupted
 run gives (tests/faults/test_crash_safety.py).
 
 Idempotency: the frames' ``analysed_at`` is the night's nominal run time
-(:func:`~corrugation.pipeline.nightly.nominal_run_time`), ingest runs are keyed by
+(:func:`~corrugation.pipeline.night.nominal_run_time`), ingest runs are keyed by
 content, and every result table replaces the day's rows, so a rerun of a date
 leaves the same database content and writes the same report.
 
@@ -50,7 +50,7 @@ from prefect.cache_policies import NO_CACHE
 
 from corrugation import display, errors
 from corrugation.flows import stopping
-from corrugation.pipeline import nightly as night
+from corrugation.pipeline import night
 from corrugation.pipeline import inputs, paths, sites
 from corrugation.pipeline.ingest import records
 from corrugation.pipeline.store import StoreBusy, StoreError

@@ -12,7 +12,7 @@ optionally ``[cameras.calibration]`` (below); ``[thresholds]`` (the conditions o
 the paper, with units in the key names; a key not among :data:`DEFAULT_THRESHOLDS`
 is refused with its name, so a misspelt one cannot be ignored in silence);
 optional ``[drop]`` (the night's drop folders, ``weather``, ``traffic`` and a
-``[drop.cameras]`` table of camera id = folder; see ``pipeline.nightly``);
+``[drop.cameras]`` table of camera id = folder; see ``pipeline.night``);
 optional ``[columns.weather]`` (canonical
 name = source column) and ``[units.weather]`` (canonical name = source unit), which
 let the canonical weather reader take the site's own CSV layout (see

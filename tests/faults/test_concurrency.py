@@ -23,7 +23,7 @@ import time
 
 import pytest
 
-from corrugation.pipeline import nightly as night
+from corrugation.pipeline import night
 from corrugation.pipeline import report, store
 from corrugation.pipeline.ingest import load
 
@@ -96,8 +96,8 @@ print("done", flush=True)
 # A child that holds a site-date's nightly lock until its stdin closes.
 HOLD_NIGHT = """
 import datetime, sys
-from corrugation.pipeline import nightly
-with nightly.night_lock(sys.argv[1], sys.argv[2], datetime.date.fromisoformat(sys.argv[3])):
+from corrugation.pipeline import night
+with night.night_lock(sys.argv[1], sys.argv[2], datetime.date.fromisoformat(sys.argv[3])):
     print("held", flush=True)
     sys.stdin.read()
 """

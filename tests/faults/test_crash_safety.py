@@ -53,7 +53,7 @@ import pytest
 from nightkit import NIGHT, SITE
 from storekit import integrity_check
 
-from corrugation.pipeline import nightly as night
+from corrugation.pipeline import night
 from corrugation.pipeline import sites, store
 
 DAY = datetime.date.fromisoformat(NIGHT)
@@ -531,8 +531,8 @@ def test_a_killed_holder_of_the_night_lock_does_not_refuse_the_next_run(tmp_path
     its pid) but not the lock: the next night_lock is granted at once."""
     holder = subprocess.Popen(
         [sys.executable, "-c", "import datetime, sys, time\n"
-         "from corrugation.pipeline import nightly\n"
-         f"with nightly.night_lock(sys.argv[1], {SITE!r}, datetime.date(2026, 1, 15)):\n"
+         "from corrugation.pipeline import night\n"
+         f"with night.night_lock(sys.argv[1], {SITE!r}, datetime.date(2026, 1, 15)):\n"
          "    print('held', flush=True); time.sleep(60)\n", str(tmp_path)],
         stdout=subprocess.PIPE, text=True)
     assert holder.stdout.readline().strip() == "held"

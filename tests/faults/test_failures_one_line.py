@@ -322,11 +322,11 @@ def test_a_second_run_of_a_night_is_one_line_exit_2(tmp_path):
     its traceback (24 lines before), is not printed as well."""
     import datetime
 
-    from corrugation.pipeline import nightly
+    from corrugation.pipeline import night
     home = tmp_path / "home"
     env = {name: value for name, value in os.environ.items()
            if not name.startswith(("PREFECT_", "CORRUGATION_"))}
-    with nightly.night_lock(home, "sapporo-tollgate", datetime.date(2016, 1, 19)):
+    with night.night_lock(home, "sapporo-tollgate", datetime.date(2016, 1, 19)):
         done = subprocess.run([CORRUGATION, "nightly", "--home", str(home), "--site",
                                "sapporo-tollgate", "--date", "2016-01-19"],
                               capture_output=True, text=True, timeout=300, env=env)

@@ -19,7 +19,7 @@ import tempfile
 import pytest
 
 from corrugation.pipeline import inputs, store
-from corrugation.pipeline import nightly as night
+from corrugation.pipeline import night
 
 from faultkit import SITE, jpeg_bytes
 

@@ -3,7 +3,7 @@ folders, hostile text in reports, secrets in the environment.
 
 The basic refusals (INSERT, DROP, ATTACH a file, INSTALL, LOAD json, COPY TO, SET,
 read_csv and glob of /etc, a DELETE after a SELECT) are in tests/pipeline/test_store.py;
-links out of a drop folder through ``files_in`` in tests/pipeline/test_nightly.py;
+links out of a drop folder through ``files_in`` in tests/pipeline/test_night.py;
 the report's escaping of every input text in tests/pipeline/test_report.py
 (``test_input_text_is_escaped_in_the_html``, ``test_markdown_summary``). This adds
 the other statement kinds and file functions, the end-to-end paths and the secrets.
@@ -15,7 +15,7 @@ import uuid
 import pytest
 
 from corrugation.cli import main
-from corrugation.pipeline import nightly, report, sites, store
+from corrugation.pipeline import night, report, sites, store
 
 from faultkit import SITE, ingest, jpeg_bytes, table_checksums
 
@@ -116,12 +116,12 @@ def test_ingest_through_the_drop_folder_never_reads_a_linked_file(env, tmp_path)
     outside = tmp_path / "outside.csv"
     outside.write_text("observed_at,air_temp_c,station\n"
                        "2016-01-19T05:00:00+09:00,-1.5,CANARY-OUTSIDE\n")
-    drop = nightly.drop_folders(env[0], env[2][SITE]).weather
+    drop = night.drop_folders(env[0], env[2][SITE]).weather
     drop.mkdir(parents=True)
     (drop / "ok.csv").write_text("observed_at,air_temp_c\n2016-01-19T01:00:00+09:00,-1\n")
     (drop / "evil.csv").symlink_to(outside)
     (drop / "linked").symlink_to(tmp_path)
-    files, notes = nightly.files_in(drop)
+    files, notes = night.files_in(drop)
     assert [p.name for p in files] == ["ok.csv"] and len(notes) == 2
     for path in files:
         assert ingest(env, "weather", path).error == ""

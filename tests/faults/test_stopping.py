@@ -27,7 +27,7 @@ import nightkit
 import pytest
 from nightkit import NIGHT, SITE
 
-from corrugation.pipeline import nightly as night
+from corrugation.pipeline import night
 from corrugation.pipeline import sites
 
 from test_crash_safety import leftover_processes

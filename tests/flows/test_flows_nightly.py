@@ -6,7 +6,7 @@ import shutil
 
 import pytest
 
-from corrugation.pipeline import nightly as night
+from corrugation.pipeline import night
 from corrugation.pipeline import paths
 
 #: The test night's site and date (as the conftest's drop folders).

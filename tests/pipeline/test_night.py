@@ -1,11 +1,11 @@
-"""Tests of corrugation.pipeline.nightly: drop folders, the run lock, the run stamp."""
+"""Tests of corrugation.pipeline.night: drop folders, the run lock, the run stamp."""
 
 import datetime
 
 import pytest
 
 from corrugation.pipeline import inputs
-from corrugation.pipeline import nightly as night
+from corrugation.pipeline import night
 
 SITE = "sapporo-tollgate"
 
