@@ -234,7 +234,7 @@ def test_a_held_writer_makes_readers_fail_busy_and_retry_later(env, tmp_path, mo
         with pytest.raises(store.StoreBusy) as busy:
             store.query(db, STATE_SQL, wait_s=0.3)
         assert_busy(str(busy.value), holder.pid, "is writing it")
-        monkeypatch.setattr(store, "READER_WAIT_S", 0.3)
+        monkeypatch.setattr(store.connections, "READER_WAIT_S", 0.3)
         with pytest.raises(store.StoreBusy):
             report.write_day_report(db, known[SITE], DAY, out_dir=tmp_path / "reports")
         assert not list((tmp_path / "reports").glob("*/*"))
@@ -303,7 +303,7 @@ def test_only_a_lock_conflict_is_retried(tmp_path, monkeypatch):
 
     def no_retry(seconds):
         raise AssertionError("a non-lock error was retried")
-    monkeypatch.setattr(store.time, "sleep", no_retry)
+    monkeypatch.setattr(store.connections.time, "sleep", no_retry)
     for opened in (store.reader, store.writer):
         with pytest.raises(store.StoreError, match="not a valid DuckDB database") as error:
             with opened(junk):

@@ -2,7 +2,7 @@
 folders, hostile text in reports, secrets in the environment.
 
 The basic refusals (INSERT, DROP, ATTACH a file, INSTALL, LOAD json, COPY TO, SET,
-read_csv and glob of /etc, a DELETE after a SELECT) are in tests/pipeline/test_store.py;
+read_csv and glob of /etc, a DELETE after a SELECT) are in tests/pipeline/store/test_store.py;
 links out of a drop folder through ``files_in`` in tests/pipeline/test_night.py;
 the report's escaping of every input text in tests/pipeline/test_report.py
 (``test_input_text_is_escaped_in_the_html``, ``test_markdown_summary``). This adds

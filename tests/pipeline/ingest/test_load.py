@@ -113,7 +113,7 @@ def test_a_failed_load_writes_nothing(env, tmp_path, monkeypatch):
 
     def fail(*args):
         raise RuntimeError("disk full")
-    monkeypatch.setattr(store, "record_run", fail)
+    monkeypatch.setattr(store.loads, "record_run", fail)
     with pytest.raises(RuntimeError):
         ingest(env, path, format_name="canonical")
     with store.reader(env[1]) as con:

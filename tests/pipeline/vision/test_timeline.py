@@ -412,7 +412,7 @@ def test_migration_2_applies_to_a_version_1_database(tmp_path, monkeypatch):
     """A database made before migration 2 gets the ripple tables and keeps its rows."""
     db = tmp_path / "history.duckdb"
     with monkeypatch.context() as patch:
-        patch.setattr(store, "MIGRATIONS", store.MIGRATIONS[:1])
+        patch.setattr(store.schema, "MIGRATIONS", store.MIGRATIONS[:1])
         with store.writer(db) as con:
             con.execute("INSERT INTO photo_frames VALUES ('s', 'c', 'abc', "
                         "'2017-03-21 06:00:00+00', '/x.jpg', 1, 'exif', 'ok', [], 'r')")
@@ -435,7 +435,7 @@ def test_analysis_of_a_version_1_database_migrates_it(tmp_path, monkeypatch):
     whose file is gone is a failed frame with its reason."""
     db = tmp_path / "history.duckdb"
     with monkeypatch.context() as patch:
-        patch.setattr(store, "MIGRATIONS", store.MIGRATIONS[:1])
+        patch.setattr(store.schema, "MIGRATIONS", store.MIGRATIONS[:1])
         with store.writer(db) as con:
             con.execute("INSERT INTO photo_frames VALUES ('s', 'c', 'abc', "
                         "'2017-03-21 06:00:00+00', ?, 1, 'exif', 'ok', [], 'r')",
