@@ -4,9 +4,9 @@ Before, ``simulate --dt 1e-9`` tried to allocate 37 GiB and ended in a MemoryErr
 traceback, ``--duration 1e12`` too; study sizes were parsed only as integers, and
 nothing bounded a backfill range (1900-2100 started 73,000 nights). The budgets
 are named constants with their reasons: ``model.parameters.MAX_STEPS`` and
-``MAX_CELLS_PER_REVOLUTION``, ``cli.STUDY_MAX_POINTS``, ``STUDY_MAX_PASSAGES``,
+``MAX_CELLS_PER_REVOLUTION``, ``cli.road.STUDY_MAX_POINTS``, ``STUDY_MAX_PASSAGES``,
 ``STUDY_MAX_TRAVERSALS``, ``REPRODUCE_MAX_SEEDS``, and
-``flows.commands.BACKFILL_MAX_NIGHTS`` (``--max-nights``).
+``cli.flows.BACKFILL_MAX_NIGHTS`` (``--max-nights``).
 """
 
 import os

@@ -279,11 +279,11 @@ def test_a_home_that_cannot_be_created_is_one_line_exit_73(tmp_path):
 def test_a_bug_is_one_line_with_exit_70(capfd, monkeypatch):
     """An unexpected exception (a bug) is one line naming it, exit 70, and the
     traceback only with CORRUGATION_DEBUG=1."""
-    from corrugation import cli
+    from corrugation.cli import history
 
     def broken(args):
         raise TypeError("unsupported operand\nsecond line")
-    monkeypatch.setattr(cli, "cmd_sites", broken)
+    monkeypatch.setattr(history, "cmd_sites", broken)
     monkeypatch.delenv("CORRUGATION_DEBUG", raising=False)
     code, out, err = run(capfd, "sites")
     assert code == errors.SOFTWARE and out == "" and err.count("\n") == 1
@@ -298,10 +298,11 @@ def test_a_bug_is_one_line_with_exit_70(capfd, monkeypatch):
 CTRL_C = textwrap.dedent("""
     import sys
     from corrugation import cli
+    from corrugation.cli import history
 
     def interrupted(args):
         raise KeyboardInterrupt
-    cli.cmd_sites = interrupted
+    history.cmd_sites = interrupted
     sys.exit(cli.main(["sites"]))
 """)
 

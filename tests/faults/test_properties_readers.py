@@ -34,7 +34,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
-from corrugation.cli import _date
+from corrugation.cli.arguments import date as cli_date
 from corrugation.pipeline.ingest import (canonical_weather, ghcn, jma_etrn, jma_obsdl,
                                          lab_profile, load, photos, sukayu, traffic)
 from corrugation.pipeline.ingest.records import YEARS, FormatError
@@ -404,7 +404,7 @@ def test_an_exif_time_is_a_frame_time_inside_the_years_or_a_refusal(text):
 def test_a_cli_date_is_inside_the_years_read_or_refused(text):
     """--date/--start/--end: a date inside records.YEARS, or a one-line refusal."""
     try:
-        day = _date(text)
+        day = cli_date(text)
     except argparse.ArgumentTypeError as exc:
         assert "\n" not in str(exc)
         return

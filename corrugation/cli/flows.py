@@ -1,8 +1,8 @@
-"""The CLI's flow commands: ``nightly``, ``backfill``, ``serve`` and ``demo``.
+"""The flow commands: ``nightly``, ``backfill``, ``serve`` and ``demo``.
 
-Kept apart from :mod:`corrugation.cli` because each imports Prefect, which must
-see its settings (:func:`corrugation.flows.prefect_environment`) before its first
-import; the other commands never import it.
+Each imports Prefect only when it runs (Prefect must see its settings,
+:func:`corrugation.flows.prefect_environment`, before its first import); the other
+commands never import it.
 
 Each creates the data home if it does not exist yet (or says in one line why it
 cannot, exit 73), and stops cleanly on SIGTERM or SIGINT
@@ -18,6 +18,7 @@ import logging
 import sys
 
 from corrugation import errors
+from corrugation.cli import arguments
 from corrugation.errors import UserError
 from corrugation.flows import prefect_environment, stopping
 from corrugation.pipeline import night
@@ -36,8 +37,8 @@ BACKFILL_MAX_NIGHTS = 366
 DEMO_HOME = "corrugation-demo"
 
 
-def add_commands(sub, home_arguments, date_type):
-    """Register the flow commands on the CLI's subparsers."""
+def register(sub):
+    """The flow commands on the CLI's subparsers."""
 
     def runner_arguments(parser):
         parser.add_argument("--runner", choices=("threads", "dask"), default="threads",
@@ -56,27 +57,27 @@ def add_commands(sub, home_arguments, date_type):
                          "write the report, for one local date (default: yesterday in "
                          "each site's time zone).")
     nig.add_argument("--site", help="the site (default: every site with a drop folder)")
-    nig.add_argument("--date", type=date_type, help="local date YYYY-MM-DD")
+    nig.add_argument("--date", type=arguments.date, help="local date YYYY-MM-DD")
     nig.add_argument("--force", action="store_true",
                      help="recompute a night the run log has as complete")
     nig.add_argument("--json", action="store_true", help="print JSON")
     runner_arguments(nig)
-    home_arguments(nig)
+    arguments.home_arguments(nig)
     nig.set_defaults(handler=cmd_nightly)
 
     bak = sub.add_parser("backfill", help="run the nightly flow over a date range",
                          description="The nightly flow for each local date from --start "
                          "to --end, skipping nights already complete unless --force.")
     bak.add_argument("--site", required=True)
-    bak.add_argument("--start", required=True, type=date_type)
-    bak.add_argument("--end", required=True, type=date_type)
+    bak.add_argument("--start", required=True, type=arguments.date)
+    bak.add_argument("--end", required=True, type=arguments.date)
     bak.add_argument("--force", action="store_true")
     bak.add_argument("--max-nights", type=int, metavar="N",
                      help=f"run up to N nights (a range of more than "
                           f"{BACKFILL_MAX_NIGHTS} nights needs it)")
     bak.add_argument("--json", action="store_true", help="print JSON")
     runner_arguments(bak)
-    home_arguments(bak)
+    arguments.home_arguments(bak)
     bak.set_defaults(handler=cmd_backfill)
 
     srv = sub.add_parser("serve", help="serve the nightly deployments on their schedule",
@@ -89,7 +90,7 @@ def add_commands(sub, home_arguments, date_type):
     srv.add_argument("--cron", default=DEFAULT_CRON,
                      help=f"cron schedule in each site's time zone (default {DEFAULT_CRON!r})")
     srv.add_argument("--reports", metavar="DIR", help="reports folder (default HOME/reports)")
-    home_arguments(srv)
+    arguments.home_arguments(srv)
     srv.set_defaults(handler=cmd_serve)
 
     dem = sub.add_parser("demo", help="generate the sample season and run it end to end",
