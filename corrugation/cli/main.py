@@ -60,7 +60,3 @@ def main(argv=None):
                 "CORRUGATION_DEBUG=1 shows the traceback")
             print(f"corrugation: error: {visible(one_line(text))}", file=sys.stderr)
             return code
-
-
-if __name__ == "__main__":
-    sys.exit(main())
