@@ -1,7 +1,7 @@
 """The nightly flow, the backfill flow and their served deployments.
 
 ``nightly(site_id, date)`` takes in what arrived in the site's drop folders
-(:mod:`corrugation.pipeline.nightly`), analyses the day's frames, evaluates the
+(:mod:`corrugation.pipeline.night`), analyses the day's frames, evaluates the
 conditions, simulates the risk of a triggered day, writes the report and logs the
 night. Every step is a plain pipeline function; this module only orders them,
 retries what can fail transiently, and keeps one failing source from losing the
@@ -21,19 +21,19 @@ rest of the night:
 Stopping: SIGTERM or SIGINT (:mod:`corrugation.flows.stopping`) stops a run at
 its next safe point (before the night, after each source's ingest, each batch of
 frames, each camera's day, the conditions and the risk), where it logs the night
-as not complete (:data:`~corrugation.pipeline.nightly.STOPPED`) and returns its
+as not complete (:data:`~corrugation.pipeline.night.STOPPED`) and returns its
 summary with ``stopped`` set; a backfill stops before its next night. A rerun
 computes the night again.
 
 Crash safety: before it changes anything a run logs its night as not complete
-(:func:`~corrugation.pipeline.nightly.begin_night`); only its last step logs it
+(:func:`~corrugation.pipeline.night.begin_night`); only its last step logs it
 complete. Every write is one transaction and every output is rewritten whole by
 a rerun, so a run killed at any point leaves a database that opens, and the next
 run (no ``--force`` needed) completes the night with the content an uninterrupted
 run gives (tests/faults/test_crash_safety.py).
 
 Idempotency: the frames' ``analysed_at`` is the night's nominal run time
-(:func:`~corrugation.pipeline.nightly.nominal_run_time`), ingest runs are keyed by
+(:func:`~corrugation.pipeline.night.nominal_run_time`), ingest runs are keyed by
 content, and every result table replaces the day's rows, so a rerun of a date
 leaves the same database content and writes the same report.
 
@@ -43,16 +43,16 @@ Import this module after :func:`corrugation.flows.prefect_environment`.
 import datetime
 import os
 import pathlib
-import sys
 
 from prefect import flow, task
 from prefect.artifacts import create_markdown_artifact
 from prefect.cache_policies import NO_CACHE
 
-from corrugation import errors
+from corrugation import display, errors
 from corrugation.flows import stopping
-from corrugation.pipeline import nightly as night
+from corrugation.pipeline import night
 from corrugation.pipeline import inputs, paths, sites
+from corrugation.pipeline.ingest import records
 from corrugation.pipeline.store import StoreBusy, StoreError
 
 #: Retries of a task that may fail transiently (a locked database, a file being
@@ -160,7 +160,7 @@ def _night(site_id, date, home, db, reports, force, in_process):
             missing.append(f"run log: the night's start not logged ({exc})")
         try:
             stopping.check()
-            folders = night.drop_folders(home, site, _drop_config(site))
+            folders = night.drop_folders(home, site)
             _ingest_all(home, db, site, day, folders, missing)
             triggered = _conditions(db, site, day, missing)
             stopping.check()
@@ -194,16 +194,6 @@ def _stopped(db, site, day, summary, stop):
     except StoreError:  # the row begin_night wrote says not complete as well
         pass
     return summary
-
-
-def _drop_config(site):
-    """The site file's ``[drop]`` table (empty when it has none)."""
-    import tomllib
-    try:
-        with open(site.path, "rb") as handle:
-            return tomllib.load(handle).get("drop", {})
-    except (OSError, tomllib.TOMLDecodeError):
-        return {}
 
 
 def _ingest_all(home, db, site, day, folders, missing):
@@ -342,31 +332,22 @@ def backfill(site_id: str, start: str, end: str, home: str | None = None,
 def _backfill(site_id, start, end, home, db, reports, force, dask_address):
     """The body of :func:`backfill`, with the stop handlers in place."""
     first, last = datetime.date.fromisoformat(start), datetime.date.fromisoformat(end)
-    if first > last:
-        raise ValueError(f"start {start} is after end {end}")
+    records.check_period(first, last)
     days = [first + datetime.timedelta(days=i) for i in range((last - first).days + 1)]
     night_flow = (nightly if dask_address is None
                   else nightly.with_options(task_runner=dask_runner(dask_address)))
     summaries = []
+    report = display.progress("backfill", "nights")
     for index, day in enumerate(days):
-        progress_bar(index, len(days), f"{site_id} {day.isoformat()}")
+        report(index, len(days), f"{site_id} {day.isoformat()}")
         summaries.append(night_flow(site_id, day.isoformat(), home=home, db=db,
                                     reports=reports, force=force,
                                     in_process=dask_address is not None))
         if summaries[-1]["stopped"]:
-            sys.stderr.write("\n")
+            report.stop()
             return summaries
-    progress_bar(len(days), len(days), "done")
+    report(len(days), len(days))
     return summaries
-
-
-def progress_bar(done, total, label, width=30):
-    """Draw a one-line text progress bar on standard error (a newline when done)."""
-    filled = round(width * done / max(total, 1))
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<32}")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
 
 
 def deployments(chosen_sites, *, cron, home, db, reports=None):

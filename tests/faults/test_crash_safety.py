@@ -53,7 +53,7 @@ import pytest
 from nightkit import NIGHT, SITE
 from storekit import integrity_check
 
-from corrugation.pipeline import nightly as night
+from corrugation.pipeline import night
 from corrugation.pipeline import sites, store
 
 DAY = datetime.date.fromisoformat(NIGHT)
@@ -531,8 +531,8 @@ def test_a_killed_holder_of_the_night_lock_does_not_refuse_the_next_run(tmp_path
     its pid) but not the lock: the next night_lock is granted at once."""
     holder = subprocess.Popen(
         [sys.executable, "-c", "import datetime, sys, time\n"
-         "from corrugation.pipeline import nightly\n"
-         f"with nightly.night_lock(sys.argv[1], {SITE!r}, datetime.date(2026, 1, 15)):\n"
+         "from corrugation.pipeline import night\n"
+         f"with night.night_lock(sys.argv[1], {SITE!r}, datetime.date(2026, 1, 15)):\n"
          "    print('held', flush=True); time.sleep(60)\n", str(tmp_path)],
         stdout=subprocess.PIPE, text=True)
     assert holder.stdout.readline().strip() == "held"
@@ -581,7 +581,8 @@ def test_drop_folders_of_a_relative_home_lie_under_it(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     home = pathlib.Path("data")
     site = sites.get_site(home, SITE)
-    folders = night.drop_folders(home, site, {"traffic": "elsewhere/traffic"})
+    site = dataclasses.replace(site, drop={"traffic": "elsewhere/traffic"})
+    folders = night.drop_folders(home, site)
     assert folders.weather == home / "drop" / SITE / "weather"
     assert folders.traffic == home / "elsewhere" / "traffic"
     assert folders.cameras["gate-north"] == home / "drop" / SITE / "cameras" / "gate-north"

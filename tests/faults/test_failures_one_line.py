@@ -279,11 +279,11 @@ def test_a_home_that_cannot_be_created_is_one_line_exit_73(tmp_path):
 def test_a_bug_is_one_line_with_exit_70(capfd, monkeypatch):
     """An unexpected exception (a bug) is one line naming it, exit 70, and the
     traceback only with CORRUGATION_DEBUG=1."""
-    from corrugation import cli
+    from corrugation.cli import history
 
     def broken(args):
         raise TypeError("unsupported operand\nsecond line")
-    monkeypatch.setattr(cli, "cmd_sites", broken)
+    monkeypatch.setattr(history, "cmd_sites", broken)
     monkeypatch.delenv("CORRUGATION_DEBUG", raising=False)
     code, out, err = run(capfd, "sites")
     assert code == errors.SOFTWARE and out == "" and err.count("\n") == 1
@@ -298,10 +298,11 @@ def test_a_bug_is_one_line_with_exit_70(capfd, monkeypatch):
 CTRL_C = textwrap.dedent("""
     import sys
     from corrugation import cli
+    from corrugation.cli import history
 
     def interrupted(args):
         raise KeyboardInterrupt
-    cli.cmd_sites = interrupted
+    history.cmd_sites = interrupted
     sys.exit(cli.main(["sites"]))
 """)
 
@@ -322,11 +323,11 @@ def test_a_second_run_of_a_night_is_one_line_exit_2(tmp_path):
     its traceback (24 lines before), is not printed as well."""
     import datetime
 
-    from corrugation.pipeline import nightly
+    from corrugation.pipeline import night
     home = tmp_path / "home"
     env = {name: value for name, value in os.environ.items()
            if not name.startswith(("PREFECT_", "CORRUGATION_"))}
-    with nightly.night_lock(home, "sapporo-tollgate", datetime.date(2016, 1, 19)):
+    with night.night_lock(home, "sapporo-tollgate", datetime.date(2016, 1, 19)):
         done = subprocess.run([CORRUGATION, "nightly", "--home", str(home), "--site",
                                "sapporo-tollgate", "--date", "2016-01-19"],
                               capture_output=True, text=True, timeout=300, env=env)

@@ -113,7 +113,7 @@ def test_a_failed_load_writes_nothing(env, tmp_path, monkeypatch):
 
     def fail(*args):
         raise RuntimeError("disk full")
-    monkeypatch.setattr(store, "record_run", fail)
+    monkeypatch.setattr(store.loads, "record_run", fail)
     with pytest.raises(RuntimeError):
         ingest(env, path, format_name="canonical")
     with store.reader(env[1]) as con:
@@ -144,13 +144,6 @@ def test_run_id_is_deterministic():
     """The same input loaded the same way has the same run id."""
     assert load.run_id("k", "f", "s", None, "abc") == load.run_id("k", "f", "s", None, "abc")
     assert load.run_id("k", "f", "s", None, "abc") != load.run_id("k", "f", "t", None, "abc")
-
-
-def test_local_dates_in_the_site_zone():
-    """Local dates come from the site's zone, not UTC."""
-    instants = pd.Series(pd.to_datetime(["2016-01-19T15:30Z", "2016-01-19T14:30Z"]))
-    dates = load.local_dates(instants, "Asia/Tokyo")
-    assert [str(d.date()) for d in dates] == ["2016-01-20", "2016-01-19"]
 
 
 @pytest.mark.parametrize("relative, kind, format_name", [
