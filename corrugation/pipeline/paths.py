@@ -40,8 +40,11 @@ def database_path(db=None, home=None):
 
 def file_safe(text):
     """``text`` as a file-name part: characters other than ASCII letters, digits,
-    ``.``, ``-`` and ``_`` become ``_`` (site and camera ids name files)."""
-    return "".join(c if c.isascii() and (c.isalnum() or c in "._-") else "_" for c in text)
+    ``.``, ``-`` and ``_`` become ``_`` (site and camera ids name files), and a name
+    of dots alone becomes ``_`` s too: a camera listed as ``..`` in a site file
+    would otherwise name the parent folder of its evidence path."""
+    safe = "".join(c if c.isascii() and (c.isalnum() or c in "._-") else "_" for c in text)
+    return "_" * len(safe) if safe.strip(".") == "" else safe
 
 
 def write_atomic(path, data):
