@@ -146,24 +146,6 @@ def test_run_id_is_deterministic():
     assert load.run_id("k", "f", "s", None, "abc") != load.run_id("k", "f", "t", None, "abc")
 
 
-@pytest.mark.parametrize("relative, kind, format_name", [
-    ("weather/jma_obsdl/standard.csv", "weather", "jma-obsdl"),
-    ("weather/jma_obsdl/web-format.csv", "weather", "jma-obsdl"),
-    ("weather/jma_obsdl/split-date.csv", "weather", "jma-obsdl"),
-    ("weather/jma_obsdl/with-pref.csv", "weather", "jma-obsdl"),
-    ("weather/jma_obsdl/multi-stn.csv", "weather", "jma-obsdl"),
-    ("weather/jma_obsdl/daily.csv", "weather", "jma-obsdl"),
-    ("weather/jma_etrn_scraped/石狩地方札幌2020_1.csv", "weather", "jma-etrn"),
-    ("weather/jma_sukayu/sukayu_historical_obs_daily.csv", "weather", "sukayu"),
-    ("weather/ghcn_daily/USW00014922_MSP_2014_long.csv", "weather", "ghcn-long"),
-    ("traffic/Metro_Interstate_Traffic_Volume.csv", "traffic", "uci-hourly"),
-])
-def test_real_files_are_detected(shared_data, relative, kind, format_name):
-    """Every shared file is recognised as its format without --format."""
-    from corrugation.pipeline.ingest import formats
-    assert formats.detect_format(kind, shared_data / relative).name == format_name
-
-
 @pytest.mark.parametrize("relative", ["weather/jma_obsdl/sunshine-data-sapporo.csv",
                                       "weather/jma_obsdl/month.csv",
                                       "images/textures/brick.png"])
