@@ -285,6 +285,9 @@ def cmd_serve(args):
 
 @_stoppable
 def cmd_demo(args):
-    home, db = _home(args)
+    home, _ = _home(args)
+    # The demo's history is its own (as --help says): a CORRUGATION_DB the user set
+    # for their real history would otherwise receive the sample season.
+    db = paths.database_path(args.db or home / paths.DATABASE_NAME)
     from corrugation import demo
     return demo.run_demo(home, db, out=sys.stdout)
