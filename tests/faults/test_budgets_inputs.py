@@ -30,8 +30,10 @@ from corrugation.pipeline.vision import decoding, detect
 
 from faultkit import SITE, assert_counts, ingest, jpeg_bomb, png_bomb
 
-#: Address space of the child that meets the 3 GiB file [bytes].
-CHILD_ADDRESS_SPACE = 2**30
+#: Address space of the child that meets the 3 GiB file [bytes]: half the file's
+#: size, so reading it whole cannot succeed. (At 1 GiB, DuckDB's own reservations
+#: for the history met the limit now and then, on the code before the budgets too.)
+CHILD_ADDRESS_SPACE = 3 * 2**29
 #: Resident memory an ingest of a file at the budget may reach [bytes]: the stated
 #: budget (1 GiB) and half again for a busy machine's allocator.
 AT_BUDGET_RSS = 1.5 * 2**30
@@ -56,7 +58,7 @@ def sparse(path, head, size):
 
 
 def test_a_file_larger_than_memory_is_refused_unread_in_a_limited_child(tmp_path):
-    """ingest, analyze-profile and detect of 3 GiB sparse files with 1 GiB of
+    """ingest, analyze-profile and detect of 3 GiB sparse files with 1.5 GiB of
     address space: each refused in one line naming the budget; the small good file
     of the same ingest loads."""
     size = 3 * 2**30
