@@ -1,11 +1,17 @@
-"""Shared fixtures."""
+"""Shared fixtures, and one Prefect server for the whole session."""
 
 import os
 import pathlib
+import tempfile
 
-import pytest
+# Prefect reads its settings at import: before any test module imports it.
+os.environ.setdefault("PREFECT_HOME", tempfile.mkdtemp(prefix="corrugation-prefect-"))
+os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
+os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
 
-from corrugation.model.parameters import TrackParameters
+import pytest  # noqa: E402
+
+from corrugation.model.parameters import TrackParameters  # noqa: E402
 
 SHARED_DATA = pathlib.Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
@@ -24,3 +30,21 @@ def shared_data():
             pytest.fail(f"CORRUGATION_REQUIRE_SHARED_DATA=1 but {SHARED_DATA} is missing")
         pytest.skip(f"real data not found at {SHARED_DATA}")
     return SHARED_DATA
+
+
+@pytest.fixture(scope="session")
+def prefect_server():
+    """One temporary Prefect server for the session: the flow tests run against it."""
+    from prefect.testing.utilities import prefect_test_harness
+    with prefect_test_harness(server_startup_timeout=120):
+        yield
+
+
+@pytest.fixture(scope="session")
+def prefect_api(prefect_server):
+    """The session server's API URL, for child processes (``PREFECT_API_URL``): a
+    child given it starts no temporary server of its own, which takes 10-20 s on
+    the loaded 2-core machine. Tests of the temporary server itself (its start,
+    its stop with the command) leave it out."""
+    from prefect.settings import PREFECT_API_URL
+    return PREFECT_API_URL.value()

@@ -26,8 +26,9 @@ After each kill:
    out) and every report and evidence file equals the uninterrupted reference
    run's.
 
-The children talk to one Prefect server started for this module, not a temporary
-server each (about 9 s apiece). Two trials run at a time, in separate homes.
+The children talk to the session's Prefect server (``prefect_api``, tests/conftest.py),
+not a temporary server each (10-20 s apiece). Two trials run at a time, in separate
+homes.
 """
 
 import collections
@@ -40,12 +41,10 @@ import pathlib
 import random
 import shutil
 import signal
-import socket
 import struct
 import subprocess
 import sys
 import time
-import urllib.request
 
 import duckdb
 import nightkit
@@ -109,52 +108,6 @@ def late_frame(home, camera="gate-north", hhmmss="153000"):
     body = b"late frame"
     data = source[:2] + b"\xff\xfe" + struct.pack(">H", len(body) + 2) + body + source[2:]
     (folder / f"{camera}_{NIGHT.replace('-', '')}_{hhmmss}.jpg").write_bytes(data)
-
-
-# ---------------------------------------------------------------- the Prefect server
-
-def _free_port():
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
-@pytest.fixture(scope="module")
-def prefect_api(tmp_path_factory):
-    """The API URL of one Prefect server shared by every child of this module."""
-    folder = tmp_path_factory.mktemp("prefect-server")
-    port = _free_port()
-    env = {**os.environ, "PREFECT_HOME": str(folder),
-           "PREFECT_SERVER_ANALYTICS_ENABLED": "false", "PREFECT_UI_ENABLED": "false"}
-    env.pop("PREFECT_API_URL", None)
-    prefect = pathlib.Path(sys.executable).with_name("prefect")
-    with open(folder / "server.log", "wb") as log:
-        # No background services (scheduler, late runs): only the API, less CPU.
-        server = subprocess.Popen([str(prefect), "server", "start", "--host", "127.0.0.1",
-                                   "--port", str(port), "--no-services"], env=env, stdout=log,
-                                  stderr=subprocess.STDOUT, start_new_session=True)
-    url = f"http://127.0.0.1:{port}/api"
-    try:
-        deadline = time.monotonic() + 120
-        while True:
-            try:
-                with urllib.request.urlopen(url + "/health", timeout=2) as answer:
-                    if answer.status == 200:
-                        break
-            except OSError:
-                pass
-            if server.poll() is not None or time.monotonic() > deadline:
-                pytest.fail("the Prefect server did not start: "
-                            + (folder / "server.log").read_text()[-2000:])
-            time.sleep(0.2)
-        yield url
-    finally:
-        os.killpg(server.pid, signal.SIGTERM)
-        try:
-            server.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            os.killpg(server.pid, signal.SIGKILL)
-            server.wait()
 
 
 # ---------------------------------------------------------------- one run, watched

@@ -316,16 +316,18 @@ def test_ctrl_c_in_a_command_without_a_safe_point_is_one_line_exit_130():
 
 
 @pytest.mark.slow
-def test_a_second_run_of_a_night_is_one_line_exit_2(tmp_path):
+def test_a_second_run_of_a_night_is_one_line_exit_2(tmp_path, prefect_api):
     """While this process holds the night's lock, ``corrugation nightly`` of that
     night exits 2 with one stderr line; Prefect's log of the failed flow run, with
-    its traceback (24 lines before), is not printed as well."""
+    its traceback (24 lines before), is not printed as well. (The child uses the
+    session's Prefect server: the flow run is logged the same way.)"""
     import datetime
 
     from corrugation.pipeline import nightly
     home = tmp_path / "home"
     env = {name: value for name, value in os.environ.items()
            if not name.startswith(("PREFECT_", "CORRUGATION_"))}
+    env.update(PREFECT_API_URL=prefect_api, PREFECT_SERVER_ANALYTICS_ENABLED="false")
     with nightly.night_lock(home, "sapporo-tollgate", datetime.date(2016, 1, 19)):
         done = subprocess.run([CORRUGATION, "nightly", "--home", str(home), "--site",
                                "sapporo-tollgate", "--date", "2016-01-19"],

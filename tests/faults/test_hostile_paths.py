@@ -51,13 +51,16 @@ def hostile(folder, suffix):
             f"dangling{suffix}": "a dangling symbolic link"}
 
 
-def corrugation(*args, timeout=CHILD_LIMIT_S):
-    """``corrugation ARGS`` in a child process: (exit code, stdout, stderr)."""
+def corrugation(*args, timeout=CHILD_LIMIT_S, prefect_api=None):
+    """``corrugation ARGS`` in a child process: (exit code, stdout, stderr). A flow
+    command given ``prefect_api`` uses that server instead of a temporary one."""
+    env = {**os.environ, "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
+           # the temporary server can take long on a loaded machine
+           "PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS": "120"}
+    if prefect_api:
+        env["PREFECT_API_URL"] = prefect_api
     done = subprocess.run([sys.executable, "-m", "corrugation.cli", *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout,
-                          env={**os.environ, "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
-                               # the temporary server can take long on a loaded machine
-                               "PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS": "120"})
+                          capture_output=True, text=True, timeout=timeout, env=env)
     return done.returncode, done.stdout, done.stderr
 
 
@@ -171,7 +174,8 @@ def test_files_in_returns_what_ingest_must_refuse_and_never_raises(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_nightly_flow_refuses_hostile_drops_and_finishes_the_night(tmp_path):
+def test_the_nightly_flow_refuses_hostile_drops_and_finishes_the_night(tmp_path,
+                                                                      prefect_api):
     """corrugation nightly with hostile entries in the weather drop and the camera
     folder, and a loop in place of the second camera's folder: the night ends (no
     hang), the good weather and frames are in, each hostile entry is a stored
@@ -186,7 +190,8 @@ def test_the_nightly_flow_refuses_hostile_drops_and_finishes_the_night(tmp_path)
             jpeg_bytes(320, 240, seed=minute))
     (drop / "cameras" / "gate-south").symlink_to(drop / "cameras" / "gate-south")
     code, out, err = corrugation("nightly", "--site", SITE, "--date", DAY, "--home", home,
-                                 "--json", timeout=4 * CHILD_LIMIT_S)
+                                 "--json", timeout=4 * CHILD_LIMIT_S,
+                                 prefect_api=prefect_api)
     assert code == 1, err  # incomplete: the refused inputs are missing
     summary = json.loads(out)[0]
     assert summary["frames"]["gate-north"]["frames"] == 2

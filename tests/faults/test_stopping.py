@@ -5,8 +5,8 @@ left in the command's session) and exit 143 or 130; a rerun completes the night.
 Before, ``nightly`` died on SIGTERM at once and left its temporary Prefect server
 running (a child of init), and ``backfill`` went on to the next night.
 
-Every child runs the installed command in a session of its own, with its own
-temporary Prefect server (the thing that must not be orphaned), and its output in
+Every stopped child runs the installed command in a session of its own, with its
+own temporary Prefect server (the thing that must not be orphaned), and its output in
 files (an orphan holding a pipe would hang the test). The signal goes to the
 command's process only, as ``kill PID`` or systemd's main-process stop sends it,
 once the child has logged that a night started (Prefect's task line
@@ -54,9 +54,9 @@ def build_home(home):
 
 class Command:
     """A ``corrugation`` command (or ``python -c``) in a session of its own, with its
-    temporary Prefect server, output to files."""
+    temporary Prefect server (or the server at ``prefect_api``), output to files."""
 
-    def __init__(self, folder, argv, python=None):
+    def __init__(self, folder, argv, python=None, prefect_api=None):
         folder.mkdir(parents=True, exist_ok=True)
         runs = len(list(folder.glob("stdout-*.txt")))
         self.stdout_path = folder / f"stdout-{runs}.txt"
@@ -64,6 +64,8 @@ class Command:
         env = {name: value for name, value in os.environ.items()
                if not name.startswith(("PREFECT_", "CORRUGATION_"))}
         env.update(PREFECT_LOGGING_LEVEL="INFO", PREFECT_SERVER_ANALYTICS_ENABLED="false")
+        if prefect_api:
+            env["PREFECT_API_URL"] = prefect_api
         command = [sys.executable, "-c", python] if python else [CORRUGATION, *argv]
         with open(self.stdout_path, "wb") as out, open(self.stderr_path, "wb") as err:
             self.proc = subprocess.Popen(command, stdout=out, stderr=err, env=env,
@@ -143,10 +145,12 @@ def stop_line(name, day):
             "complete; run it again")
 
 
-def test_sigterm_stops_nightly_logs_the_night_and_a_rerun_completes_it(tmp_path):
+def test_sigterm_stops_nightly_logs_the_night_and_a_rerun_completes_it(tmp_path,
+                                                                       prefect_api):
     """SIGTERM after the night began: exit 143, one line, the run log says not
     complete (stopped by SIGTERM), no process left (the server was orphaned
-    before); the plain rerun completes the night."""
+    before); the plain rerun completes the night (on the session's Prefect server:
+    the stopped run's own server is what is tested)."""
     home = build_home(tmp_path / "home")
     argv = ["nightly", "--home", str(home), "--site", SITE, "--date", NIGHT, "--json"]
     run = stopped(tmp_path / "run", argv, signal.SIGTERM)
@@ -157,7 +161,7 @@ def test_sigterm_stops_nightly_logs_the_night_and_a_rerun_completes_it(tmp_path)
                                 datetime.date.fromisoformat(NIGHT))
     assert logged["complete"] is False
     assert logged["missing"] == [night.stopped_reason("SIGTERM")]
-    rerun = Command(tmp_path / "run", argv)
+    rerun = Command(tmp_path / "run", argv, prefect_api=prefect_api)
     assert rerun.wait() == 0, rerun.text()[-3000:]
     [summary] = json.loads(rerun.text("stdout"))
     assert summary["complete"] and not summary["skipped"] and summary["stopped"] is None

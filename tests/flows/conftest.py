@@ -1,27 +1,13 @@
-"""Fixtures of the flow tests: one Prefect test server for the session, a small night."""
+"""Fixtures of the flow tests: a small night (the session's Prefect server,
+``prefect_server``, is in tests/conftest.py)."""
 
-import os
 import pathlib
 import shutil
-import tempfile
 
-# Prefect reads its settings at import: before any test module imports it.
-os.environ.setdefault("PREFECT_HOME", tempfile.mkdtemp(prefix="corrugation-prefect-"))
-os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
-os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
+import nightkit
+import pytest
 
-import nightkit  # noqa: E402
-import pytest  # noqa: E402
-
-from nightkit import SITE  # noqa: E402
-
-
-@pytest.fixture(scope="session")
-def prefect_server():
-    """One temporary Prefect server for every flow test."""
-    from prefect.testing.utilities import prefect_test_harness
-    with prefect_test_harness(server_startup_timeout=120):
-        yield
+from nightkit import SITE
 
 
 @pytest.fixture(scope="session")
