@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test bench bench-simulator bench-rig bench-ingest bench-detector bench-road bench-nightly bench-load clean
+.PHONY: demo test test-long bench bench-simulator bench-rig bench-ingest bench-detector bench-road bench-nightly bench-load clean
 
 $(BIN)/corrugation: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -14,8 +14,14 @@ $(BIN)/corrugation: pyproject.toml
 demo: $(BIN)/corrugation
 	$(BIN)/corrugation demo --home reports/demo
 
+# The longest generated runs (marker `long`: the kill -9 trials, the deep Hypothesis
+# twins) are left out of `make test` to keep it near 10 minutes; `make test-long`
+# runs only them, and CI (.ci/run) runs both.
 test: $(BIN)/corrugation
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -m "not long"
+
+test-long: $(BIN)/corrugation
+	$(BIN)/python -m pytest -q -m long
 
 bench: bench-simulator bench-rig bench-ingest bench-detector bench-road bench-nightly
 

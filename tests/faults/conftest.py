@@ -6,8 +6,9 @@ from hypothesis import HealthCheck, settings
 from corrugation.pipeline import sites
 
 # Generated inputs (test_properties_readers.py): 200 examples per property test in
-# every run, CI's included; the *_deep tests (marked slow) set 300 themselves. No
-# deadline: the shared 2-core machine's load, not the code, sets an example's time.
+# every run, CI's included; the *_deep tests (marked slow and long) set 300
+# themselves. No deadline: the shared 2-core machine's load, not the code, sets an
+# example's time.
 settings.register_profile("ci", max_examples=200, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("ci")

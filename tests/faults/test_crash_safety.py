@@ -413,6 +413,7 @@ def trial_plan(points, double=DOUBLE_KILLS):
 
 
 @pytest.mark.slow
+@pytest.mark.long
 def test_kill_9_at_random_points_then_a_rerun_gives_the_uninterrupted_night(
         reference, pristine, prefect_api, tmp_path):
     """21 SIGKILL points over ingest, detection and writes (7 of them in a rerun):

@@ -16,7 +16,8 @@ garbage) and whole lines replaced by generated text. The properties:
   ``records.YEARS``.
 
 Examples per CI run: the ``ci`` profile (tests/faults/conftest.py), 200 per test;
-each ``*_deep`` test, marked slow, runs 300 more. Failing examples found while
+each ``*_deep`` test, marked slow and long, runs 300 more (``make test`` leaves the
+long ones out, CI's second run, ``make test-long``, runs them). Failing examples found while
 writing these are kept as ``@example`` regression cases.
 """
 
@@ -113,11 +114,12 @@ def read_or_refuse(reader, path, lines_in, **kwargs):
 
 
 def twice(check, strategy, *examples):
-    """(the ci test, the slow deep test) of one property."""
+    """(the ci test, the deep test: marked slow and long) of one property."""
     test = given(strategy)(check)
     for value in examples:
         test = example(value)(test)
-    return test, pytest.mark.slow(settings(max_examples=DEEP)(given(strategy)(check)))
+    deep = settings(max_examples=DEEP)(given(strategy)(check))
+    return test, pytest.mark.long(pytest.mark.slow(deep))
 
 
 # -------------------------------------------------------------------- canonical CSVs
