@@ -456,6 +456,7 @@ def test_kill_9_at_random_points_then_a_rerun_gives_the_uninterrupted_night(
 
 
 @pytest.mark.slow
+@pytest.mark.long  # with the trials: it needs their reference night (about 50 s to build)
 def test_a_forced_rerun_killed_in_its_report_leaves_the_night_to_finish(reference,
                                                                          prefect_api):
     """A --force rerun (for a late frame) killed while it writes the report leaves
