@@ -151,3 +151,26 @@ def ride_metrics(profile_m, cell_length_m, speed_m_s, *, surface=RIDE_SURFACE,
                        cell_length_m)
     return {"off_ground_fraction": float(run["off_ground_fraction"][-1]),
             "load_variation": float(run["load_variation"][-1])}
+
+
+def mean_ride_metrics(runs, speed_m_s, **vehicle):
+    """:func:`ride_metrics` over the final roads of several runs, averaged.
+
+    Parameters
+    ----------
+    runs : list of road.RoadSimulation
+        The runs (seeds of one study point).
+    speed_m_s : float
+        Speed [m/s].
+    **vehicle
+        Keywords of :func:`quarter_car_passages`.
+
+    Returns
+    -------
+    dict
+        Mean ``off_ground_fraction`` [-] and ``load_variation`` [-].
+    """
+    rides = [ride_metrics(run.final_profile_m, run.cell_length_m, speed_m_s, **vehicle)
+             for run in runs]
+    return {key: float(np.mean([r[key] for r in rides]))
+            for key in ("off_ground_fraction", "load_variation")}

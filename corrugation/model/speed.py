@@ -116,27 +116,22 @@ def speed_point(speed_kmh, *, passages=DEFAULT_PASSAGES, seeds=DEFAULT_SEEDS,
                         car["damping_ratio"], speed_m_s, snow, road_params,
                         unsprung_mass_kg=car["unsprung_mass_kg"],
                         tyre_stiffness_n_per_m=car["tyre_stiffness_n_per_m"])
-    waves, heights, grown, rides = [], [], [], []
-    for seed in range(seeds):
-        run = road.simulate_road(np.repeat(one, passages), snow,
-                                 road_params.replace(seed=seed))
-        height = run.crest_trough_m()
-        waves.append(run.wave_number)
-        heights.append(height)
-        # Against the snow's own roughness: below eq. 5's critical speed the road
-        # mode clips the initial profile flat, and a flat road has not rippled.
-        rough = road.initial_road_profile_m(road_params.replace(seed=seed))
-        grown.append(height > 0 and height >= profile.RIPPLE_GROWTH_FACTOR
-                     * road.measured_crest_trough_m(rough))
-        rides.append(ride.ride_metrics(run.final_profile_m, run.cell_length_m, speed_m_s,
-                                       **car))
+    runs = [road.simulate_road(np.repeat(one, passages), snow, road_params.replace(seed=seed))
+            for seed in range(seeds)]
+    waves = [run.wave_number for run in runs]
+    heights = [run.crest_trough_m() for run in runs]
+    # Against the snow's own roughness: below eq. 5's critical speed the road mode
+    # clips the initial profile flat, and a flat road has not rippled.
+    rough = [road.measured_crest_trough_m(road.initial_road_profile_m(
+        road_params.replace(seed=seed))) for seed in range(seeds)]
+    grown = [height > 0 and height >= profile.RIPPLE_GROWTH_FACTOR * initial
+             for height, initial in zip(heights, rough)]
     n = int(np.median(waves))
-    return {"speed_kmh": float(speed_kmh),
-            "wavelength_m": road_params.length_m / n if n else None,
-            "predicted_height_m": float(np.mean(heights)),
-            "has_ripples": bool(np.median(grown) >= 0.5),
-            "off_ground_fraction": float(np.mean([r["off_ground_fraction"] for r in rides])),
-            "load_variation": float(np.mean([r["load_variation"] for r in rides]))}
+    point = {"speed_kmh": float(speed_kmh),
+             "wavelength_m": road_params.length_m / n if n else None,
+             "predicted_height_m": float(np.mean(heights)),
+             "has_ripples": bool(np.median(grown) >= 0.5)}
+    return point | ride.mean_ride_metrics(runs, speed_m_s, **car)
 
 
 def onset_speed_kmh(points):

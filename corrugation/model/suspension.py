@@ -117,26 +117,21 @@ def study_point(frequency_hz, *, speed_kmh=DEFAULT_SPEED_KMH,
                         unsprung_mass_kg=unsprung_mass_kg,
                         tyre_stiffness_n_per_m=tyre_stiffness_n_per_m,
                         damper_frequency_hz=damper_frequency_hz)
-    waves, heights, rides = [], [], []
-    for seed in range(seeds):
-        run = road.simulate_road(np.repeat(one, passages), snow,
-                                 road_params.replace(seed=seed))
-        waves.append(run.wave_number)
-        heights.append(run.crest_trough_m())
-        rides.append(ride.ride_metrics(
-            run.final_profile_m, run.cell_length_m, speed_m_s, sprung_mass_kg=mass_kg,
-            suspension_frequency_hz=frequency_hz, damping_ratio=damping_ratio,
-            unsprung_mass_kg=unsprung_mass_kg, tyre_stiffness_n_per_m=tyre_stiffness_n_per_m,
-            damper_frequency_hz=damper_frequency_hz))
+    runs = [road.simulate_road(np.repeat(one, passages), snow, road_params.replace(seed=seed))
+            for seed in range(seeds)]
+    waves = [run.wave_number for run in runs]
+    heights = [run.crest_trough_m() for run in runs]
     n = int(np.median(waves))
     wavelength = road_params.length_m / n if n else float("inf")
     height = float(np.mean(heights))
-    return {"frequency_hz": float(frequency_hz), "wheel_hop_hz": float(one["frequency_hz"][0]),
-            "wave_number": n, "wavelength_m": wavelength, "predicted_height_m": height,
-            "vertical_acceleration_m_s2": float(
-                vertical_acceleration_m_s2(height, wavelength, speed_m_s)),
-            "off_ground_fraction": float(np.mean([r["off_ground_fraction"] for r in rides])),
-            "load_variation": float(np.mean([r["load_variation"] for r in rides]))}
+    point = {"frequency_hz": float(frequency_hz), "wheel_hop_hz": float(one["frequency_hz"][0]),
+             "wave_number": n, "wavelength_m": wavelength, "predicted_height_m": height,
+             "vertical_acceleration_m_s2": float(
+                 vertical_acceleration_m_s2(height, wavelength, speed_m_s))}
+    return point | ride.mean_ride_metrics(
+        runs, speed_m_s, sprung_mass_kg=mass_kg, suspension_frequency_hz=frequency_hz,
+        damping_ratio=damping_ratio, unsprung_mass_kg=unsprung_mass_kg,
+        tyre_stiffness_n_per_m=tyre_stiffness_n_per_m, damper_frequency_hz=damper_frequency_hz)
 
 
 def recommended_band(points, tolerance=BAND_TOLERANCE):

@@ -72,3 +72,14 @@ def test_refuses_a_speed_that_is_not_positive():
     """No speed, no ride."""
     with pytest.raises(ValueError, match="speed"):
         ride.ride_metrics(np.zeros(100), CELL_M, 0.0)
+
+
+def test_mean_ride_metrics_average_the_runs_rides():
+    """The mean over several roads is the mean of each road's ride."""
+    import types
+    roads = [sine_road(0.01, 0.8), sine_road(0.03, 0.8)]
+    runs = [types.SimpleNamespace(final_profile_m=r, cell_length_m=CELL_M) for r in roads]
+    each = [ride.ride_metrics(r, CELL_M, 35 / 3.6) for r in roads]
+    mean = ride.mean_ride_metrics(runs, 35 / 3.6)
+    for key in ("off_ground_fraction", "load_variation"):
+        assert mean[key] == pytest.approx((each[0][key] + each[1][key]) / 2)
