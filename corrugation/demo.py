@@ -60,7 +60,7 @@ def run_demo(home, db, *, out=sys.stdout, days=len(sample_season.DAY_STORY),
     site = sites.get_site(home, DEMO_SITE)
     root = night.drop_folders(home, site).weather.parent
     print(f"generating the sample season into {root} ...", file=out, flush=True)
-    report = display.progress("sample season", "frames")
+    report = display.ProgressReport("sample season", "frames")
 
     def progress(done, total):
         report(done, total)

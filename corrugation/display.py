@@ -5,7 +5,7 @@ ESC starts a terminal escape sequence (colours, a moved cursor, a retitled windo
 a line break splits one line into two, a bidirectional override reorders what
 follows. :func:`visible` writes each such character as its escape instead.
 
-Long work reports its progress through :func:`progress` (one reporter for the
+Long work reports its progress through :class:`ProgressReport` (one reporter for the
 commands, the flows and the demo): a rich progress bar on a terminal, and a plain
 line about every tenth of the work where standard error is a log file.
 """
@@ -60,7 +60,7 @@ def exception_line(exc):
     return text.splitlines()[0].strip() if text else type(exc).__name__
 
 
-class progress:
+class ProgressReport:
     """A reporter of long work on standard error: call it with ``(done, total)``.
 
     On a terminal a rich bar (with ``detail``, e.g. the night being run, beside

@@ -7,7 +7,7 @@ from corrugation import display
 
 def test_progress_in_a_log_writes_a_line_about_every_tenth(capsys):
     """Off a terminal: one plain line per tenth of the work and one at the end."""
-    report = display.progress("reproduce", "runs")
+    report = display.ProgressReport("reproduce", "runs")
     for done in range(0, 21):
         report(done, 20)
     lines = capsys.readouterr().err.splitlines()
@@ -17,7 +17,7 @@ def test_progress_in_a_log_writes_a_line_about_every_tenth(capsys):
 
 def test_progress_labels_are_shown_safely(capsys):
     """A label from the data cannot write escape sequences to the log."""
-    display.progress("site \x1b[31mred", "nights")(1, 1)
+    display.ProgressReport("site \x1b[31mred", "nights")(1, 1)
     err = capsys.readouterr().err
     assert "\x1b" not in err and "\\x1b[31mred" in err
 

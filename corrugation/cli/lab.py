@@ -198,7 +198,7 @@ def cmd_reproduce(args):
         raise UserError(f"--seeds must be >= 1, not {args.seeds}")
     errors.check_budget("--seeds", args.seeds, REPRODUCE_MAX_SEEDS, "seeds per point",
                         "cli.lab.REPRODUCE_MAX_SEEDS: 28,000 runs, a few minutes on 2 cores")
-    rep = reproduce(seeds=args.seeds, progress=display.progress("reproduce"))
+    rep = reproduce(seeds=args.seeds, progress=display.ProgressReport("reproduce"))
     written = []
     if not args.no_figures:
         from corrugation import plots

@@ -26,7 +26,7 @@ def cmd_risk(args):
     home, db = arguments.home_paths(args)
     site = site_configs.get_site(home, args.site)
     result = risk.assess_day(db, site, args.date, progress=None if args.json else
-                             display.progress("risk"))
+                             display.ProgressReport("risk"))
     if args.json:
         output.print_json(result)
         return 0
@@ -119,12 +119,23 @@ def _check_study_size(points, passages):
                         "cli.road.STUDY_MAX_TRAVERSALS: about 4 minutes on 2 cores")
 
 
+def _study_size_arguments(parser, swept, each, points, passages):
+    """``--points`` and ``--passages`` of a study, with the budgets
+    :func:`_check_study_size` holds them to."""
+    parser.add_argument("--points", type=arguments.count, default=points,
+                        help=f"{swept} swept (default {points}, at most {STUDY_MAX_POINTS})")
+    parser.add_argument("--passages", type=arguments.count, default=passages,
+                        help=f"passages per {each} (default {passages}, at most "
+                        f"{STUDY_MAX_PASSAGES:,}; points x passages at most "
+                        f"{STUDY_MAX_TRAVERSALS:,})")
+
+
 def cmd_speed_study(args):
     from corrugation.model import speed
     _check_study_size(args.points, args.passages)
     study = speed.speed_study(args.speed_range, points=args.points, passages=args.passages,
-                              progress=None if args.json else display.progress("speed-study",
-                                                                        "speeds"))
+                              progress=None if args.json
+                              else display.ProgressReport("speed-study", "speeds"))
     if args.json:
         output.print_json(study)
         return 0
@@ -154,8 +165,8 @@ def cmd_fit_site(args):
     from corrugation.pipeline import snow_fit
     home, db = arguments.home_paths(args)
     site = site_configs.get_site(home, args.site)
-    fit = snow_fit.fit_site(db, site, progress=None if args.json else display.progress("fit-site",
-                                                                                  "points"))
+    fit = snow_fit.fit_site(db, site, progress=None if args.json
+                            else display.ProgressReport("fit-site", "points"))
     written = None
     if not args.dry_run:
         dates = [o["date"] for o in fit["observations"]]
@@ -215,13 +226,8 @@ def register(sub):
                      default=suspension.DEFAULT_SPEED_KMH,
                      help=f"vehicle speed [km/h] (default {suspension.DEFAULT_SPEED_KMH:g},"
                      " the default fleet's car at a gate)")
-    veh.add_argument("--points", type=arguments.count, default=suspension.DEFAULT_POINTS,
-                     help=f"frequencies swept (default {suspension.DEFAULT_POINTS}, at most "
-                     f"{STUDY_MAX_POINTS})")
-    veh.add_argument("--passages", type=arguments.count, default=suspension.DEFAULT_PASSAGES,
-                     help=f"passages per frequency (default {suspension.DEFAULT_PASSAGES}, at "
-                     f"most {STUDY_MAX_PASSAGES:,}; points x passages at most "
-                     f"{STUDY_MAX_TRAVERSALS:,})")
+    _study_size_arguments(veh, "frequencies", "frequency", suspension.DEFAULT_POINTS,
+                          suspension.DEFAULT_PASSAGES)
     veh.add_argument("--mass-kg", type=arguments.finite, default=road.REFERENCE_SPRUNG_MASS_KG,
                      help="quarter-car sprung mass [kg] (default "
                      f"{road.REFERENCE_SPRUNG_MASS_KG:g}, a car)")
@@ -249,13 +255,8 @@ def register(sub):
                      default=speed.DEFAULT_SPEED_RANGE_KMH,
                      help="speeds [km/h] (default {:g}:{:g})".format(
                          *speed.DEFAULT_SPEED_RANGE_KMH))
-    spd.add_argument("--points", type=arguments.count, default=speed.DEFAULT_POINTS,
-                     help=f"speeds swept (default {speed.DEFAULT_POINTS}, at most "
-                     f"{STUDY_MAX_POINTS})")
-    spd.add_argument("--passages", type=arguments.count, default=speed.DEFAULT_PASSAGES,
-                     help=f"passages per speed (default {speed.DEFAULT_PASSAGES}, at most "
-                     f"{STUDY_MAX_PASSAGES:,}; points x passages at most "
-                     f"{STUDY_MAX_TRAVERSALS:,})")
+    _study_size_arguments(spd, "speeds", "speed", speed.DEFAULT_POINTS,
+                          speed.DEFAULT_PASSAGES)
     spd.add_argument("--json", action="store_true", help="print one JSON object")
     spd.set_defaults(handler=cmd_speed_study)
 

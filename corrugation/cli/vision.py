@@ -76,7 +76,8 @@ def cmd_detect(args):
                    if args.camera else None)
     band = arguments.band(args)
     model = presence.load_model(args.model) if args.model else presence.default_model()
-    progress = display.progress("detect") if len(args.images) >= 20 and not args.json else None
+    progress = (display.ProgressReport("detect")
+                if len(args.images) >= 20 and not args.json else None)
     results = detect.analyze_paths(args.images, calibration, model=model,
                                    band_m=band, progress=progress)
     keys = ("path", "frame_ok", "reason", "ripple_present", "ripple_score",
@@ -138,7 +139,7 @@ def cmd_ripples(args):
     else:
         model, chosen = site_models.camera_model(db, site.id, camera)
     calibration = site.calibrations.get(camera)
-    report = None if args.json else display.progress("ripples", unit="frames")
+    report = None if args.json else display.ProgressReport("ripples", unit="frames")
 
     def progress(done, total):
         if report is not None and total >= RIPPLES_PROGRESS_FRAMES:
@@ -305,14 +306,16 @@ def cmd_train_detector(args):
         print(f"rendering and measuring {len(specs)} synthetic frames (split 'train',"
               f" seed {args.seed})", file=sys.stderr)
         labelled = training.labelled_windows(specs, workers=args.workers,
-                                             progress=display.progress("train-detector", "frames"),
+                                             progress=display.ProgressReport("train-detector",
+                                                                             "frames"),
                                              paving_seed=args.seed)
         samples = labelled["samples"]
         recipe = training.recipe("train", args.frames, args.seed)
     if photos:
         print(f"measuring {len(photos)} labelled photos from {args.labels}", file=sys.stderr)
         measured = training.photo_windows(photos, workers=args.workers,
-                                          progress=display.progress("labelled photos", "frames"))
+                                          progress=display.ProgressReport("labelled photos",
+                                                                          "frames"))
         for path, reason in measured["skipped"]:
             output.warn(f"{path}: skipped: {reason}")
         for mode, (features, labels) in measured["samples"].items():
@@ -369,8 +372,8 @@ def _train_site_detector(args):
     reporters = {}
 
     def progress(label, done, total):
-        reporters.setdefault(label, display.progress(f"train-detector: {label}", "frames"))(
-            done, total)
+        reporters.setdefault(
+            label, display.ProgressReport(f"train-detector: {label}", "frames"))(done, total)
 
     try:
         trained = site_models.train_site_model(

@@ -337,7 +337,7 @@ def _backfill(site_id, start, end, home, db, reports, force, dask_address):
     night_flow = (nightly if dask_address is None
                   else nightly.with_options(task_runner=dask_runner(dask_address)))
     summaries = []
-    report = display.progress("backfill", "nights")
+    report = display.ProgressReport("backfill", "nights")
     for index, day in enumerate(days):
         report(index, len(days), f"{site_id} {day.isoformat()}")
         summaries.append(night_flow(site_id, day.isoformat(), home=home, db=db,
